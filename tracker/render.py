@@ -1,0 +1,332 @@
+"""Rasterising the fleshed model and counting its overlap with a silhouette: the hot loop.
+
+Each fleshed segment, a truncated cone between two 3D centres with two
+radii, projects to (approximately) the convex hull of two discs: the discs
+of the projected end centres with radii ``f r / depth``. That hull is convex,
+so every image row crosses it in one interval; the union of the 17 segments
+of a particle is drawn row by row into a bit-packed mask (64 pixels a word)
+and compared with the bit-packed silhouette by popcount:
+
+    Nc = popcount(model & silhouette)          common pixels
+    Nm = popcount(model) - Nc                  model outside the silhouette
+    Ns = popcount(silhouette) - Nc             silhouette outside the model
+
+Only a region of interest is observed: the silhouette's box grown by a
+margin (half its height by default, further than any limb of the model can
+reach from a well-placed trunk). Model pixels outside it are not counted,
+which keeps the counts exact and the cost independent of the image size.
+
+`overlap_counts` works on a batch of particles at once in numba with
+``parallel=True``. `render_mask` draws one particle as a boolean image with
+the same span code, and `reference_mask` draws it pixel by pixel with plain
+numpy point-in-shape tests: tests compare the three.
+
+Recommended use::
+
+    from gaitwatch.tracker.render import project_capsules, overlap_counts
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.camera import Camera
+
+# ----------------------------------------------------------------- projection
+
+
+def project_capsules(
+    cam: Camera,
+    A: NDArray[np.float64],
+    B: NDArray[np.float64],
+    rA: NDArray[np.float64],
+    rB: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Project capsules (N, C, 3) with radii (C,) into a camera.
+
+    Returns pixel centres ``a, b`` (N, C, 2) and pixel radii ``ra, rb`` (N, C):
+    r_px = f * r / depth (f the mean focal length). Segments behind the camera
+    get NaN centres and are skipped by the rasteriser.
+    """
+    a = cam.project(A)
+    b = cam.project(B)
+    f = 0.5 * (cam.K[0, 0] + cam.K[1, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ra = f * rA / cam.depth(A)
+        rb = f * rB / cam.depth(B)
+    return a, b, ra, rb
+
+
+# ------------------------------------------------------------- span geometry
+
+
+@nb.njit(cache=True, inline="always")
+def _hull_tangents(ax, ay, ar, bx, by, br):  # type: ignore[no-untyped-def]
+    """Tangent points of the convex hull of discs (a, ar) and (b, br).
+
+    Returns (ok, p1x, p1y, p2x, p2y, q1x, q1y, q2x, q2y): the quad p1 q1 q2 p2
+    joins the outer tangent points; ok is False when one disc holds the other
+    (then the hull is the larger disc alone).
+    """
+    dx = bx - ax
+    dy = by - ay
+    d = np.sqrt(dx * dx + dy * dy)
+    if d <= abs(ar - br) or d < 1e-9:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    ux = dx / d
+    uy = dy / d
+    nx = -uy
+    ny = ux
+    c = (ar - br) / d  # cos of the angle between u and the tangent-point radius
+    s = np.sqrt(max(0.0, 1.0 - c * c))
+    e1x = c * ux + s * nx
+    e1y = c * uy + s * ny
+    e2x = c * ux - s * nx
+    e2y = c * uy - s * ny
+    return (True, ax + ar * e1x, ay + ar * e1y, ax + ar * e2x, ay + ar * e2y,
+            bx + br * e1x, by + br * e1y, bx + br * e2x, by + br * e2y)
+
+
+@nb.njit(cache=True, inline="always")
+def _edge_x(y, x0, y0, x1, y1, lo, hi):  # type: ignore[no-untyped-def]
+    """Extend [lo, hi] with where the edge (x0,y0)-(x1,y1) crosses row y."""
+    if (y0 <= y <= y1) or (y1 <= y <= y0):
+        if y1 == y0:
+            lo = min(lo, x0, x1)
+            hi = max(hi, x0, x1)
+        else:
+            x = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+            lo = min(lo, x)
+            hi = max(hi, x)
+    return lo, hi
+
+
+@nb.njit(cache=True, inline="always")
+def _row_span(y, ax, ay, ar, bx, by, br, tang):  # type: ignore[no-untyped-def]
+    """Interval [lo, hi] of row y inside the hull of two discs (lo > hi when empty)."""
+    lo = np.inf
+    hi = -np.inf
+    dy = y - ay
+    if abs(dy) <= ar:
+        h = np.sqrt(ar * ar - dy * dy)
+        lo = min(lo, ax - h)
+        hi = max(hi, ax + h)
+    dy = y - by
+    if abs(dy) <= br:
+        h = np.sqrt(br * br - dy * dy)
+        lo = min(lo, bx - h)
+        hi = max(hi, bx + h)
+    ok, p1x, p1y, p2x, p2y, q1x, q1y, q2x, q2y = tang
+    if ok:
+        # the quad's four edges: p1-q1, q1-q2, q2-p2, p2-p1
+        lo, hi = _edge_x(y, p1x, p1y, q1x, q1y, lo, hi)
+        lo, hi = _edge_x(y, q1x, q1y, q2x, q2y, lo, hi)
+        lo, hi = _edge_x(y, q2x, q2y, p2x, p2y, lo, hi)
+        lo, hi = _edge_x(y, p2x, p2y, p1x, p1y, lo, hi)
+    return lo, hi
+
+
+@nb.njit(cache=True, inline="always")
+def _popcount(x):  # type: ignore[no-untyped-def]
+    """Bits set in a uint64 (SWAR; LLVM turns it into one popcnt)."""
+    x = x - ((x >> np.uint64(1)) & np.uint64(0x5555555555555555))
+    x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
+    x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+    return (x * np.uint64(0x0101010101010101)) >> np.uint64(56)
+
+
+@nb.njit(cache=True, inline="always")
+def _set_bits(row, x0, x1):  # type: ignore[no-untyped-def]
+    """Set bits x0..x1 (inclusive) of a bit-packed row."""
+    w0 = x0 >> 6
+    w1 = x1 >> 6
+    full = np.uint64(0xFFFFFFFFFFFFFFFF)
+    lo_mask = full << np.uint64(x0 & 63)
+    hi_mask = full >> np.uint64(63 - (x1 & 63))
+    if w0 == w1:
+        row[w0] |= lo_mask & hi_mask
+    else:
+        row[w0] |= lo_mask
+        for w in range(w0 + 1, w1):
+            row[w] = full
+        row[w1] |= hi_mask
+
+
+@nb.njit(cache=True)
+def _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h):  # type: ignore[no-untyped-def]
+    """Draw particle n's capsules, clipped to the ROI, into buf (roi_h, words)."""
+    C = a.shape[1]
+    for c in range(C):
+        ax = a[n, c, 0]
+        ay = a[n, c, 1]
+        bx = b[n, c, 0]
+        by = b[n, c, 1]
+        ar = ra[n, c]
+        br = rb[n, c]
+        if not (np.isfinite(ax) and np.isfinite(ay) and np.isfinite(bx) and np.isfinite(by)
+                and ar > 0 and br > 0):
+            continue
+        tang = _hull_tangents(ax, ay, ar, bx, by, br)
+        ylo = int(np.ceil(min(ay - ar, by - br)))
+        yhi = int(np.floor(max(ay + ar, by + br)))
+        ylo = max(ylo, roi_y0)
+        yhi = min(yhi, roi_y0 + roi_h - 1)
+        for y in range(ylo, yhi + 1):
+            lo, hi = _row_span(float(y), ax, ay, ar, bx, by, br, tang)
+            if lo > hi:
+                continue
+            x0 = max(int(np.ceil(lo)), roi_x0)
+            x1 = min(int(np.floor(hi)), roi_x0 + roi_w - 1)
+            if x0 <= x1:
+                _set_bits(buf[y - roi_y0], x0 - roi_x0, x1 - roi_x0)
+
+
+@nb.njit(cache=True, parallel=True)
+def _overlap_counts(a, b, ra, rb, sil, roi_x0, roi_y0, roi_w):  # type: ignore[no-untyped-def]
+    N = a.shape[0]
+    roi_h, words = sil.shape
+    nc = np.zeros(N, np.int64)
+    nm = np.zeros(N, np.int64)
+    for n in nb.prange(N):
+        buf = np.zeros((roi_h, words), np.uint64)
+        _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h)
+        common = 0
+        model = 0
+        for y in range(roi_h):
+            for w in range(words):
+                m = buf[y, w]
+                if m:
+                    model += _popcount(m)
+                    common += _popcount(m & sil[y, w])
+        nc[n] = common
+        nm[n] = model - common
+    return nc, nm
+
+
+# ------------------------------------------------------------------ public API
+
+
+class PackedSilhouette:
+    """A silhouette bit-packed over a region of interest, ready for `overlap_counts`.
+
+    Parameters
+    ----------
+    mask : (H, W) bool ndarray
+        The silhouette at working resolution.
+    margin : float
+        Extra border around the silhouette's box, as a fraction of its height:
+        the observed region. An empty mask observes the whole image.
+    """
+
+    def __init__(self, mask: NDArray[np.bool_], margin: float = 0.5) -> None:
+        mask = np.asarray(mask, dtype=bool)
+        self.img_h, self.img_w = mask.shape
+        self.area = int(mask.sum())
+        ys, xs = np.nonzero(mask)
+        if ys.size == 0:
+            x0 = y0 = 0
+            x1, y1 = self.img_w - 1, self.img_h - 1
+        else:
+            pad = int(np.ceil(margin * (ys.max() - ys.min() + 1)))
+            x0 = max(0, int(xs.min()) - pad)
+            x1 = min(self.img_w - 1, int(xs.max()) + pad)
+            y0 = max(0, int(ys.min()) - pad)
+            y1 = min(self.img_h - 1, int(ys.max()) + pad)
+        self.roi = (x0, y0, x1 - x0 + 1, y1 - y0 + 1)
+        sub = mask[y0 : y1 + 1, x0 : x1 + 1]
+        words = (sub.shape[1] + 63) // 64
+        padded = np.zeros((sub.shape[0], words * 64), dtype=bool)
+        padded[:, : sub.shape[1]] = sub
+        # bit i of word w holds pixel 64 w + i (little-endian bit order)
+        self.bits = np.packbits(padded, axis=1, bitorder="little").view(np.uint64).copy()
+
+
+def overlap_counts(
+    sil: PackedSilhouette,
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    ra: NDArray[np.float64],
+    rb: NDArray[np.float64],
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """Nc, Ns, Nm (each (N,)) of N particles' projected capsules against a silhouette."""
+    x0, y0, w, _ = sil.roi
+    nc, nm = _overlap_counts(
+        np.ascontiguousarray(a, np.float64),
+        np.ascontiguousarray(b, np.float64),
+        np.ascontiguousarray(ra, np.float64),
+        np.ascontiguousarray(rb, np.float64),
+        sil.bits, x0, y0, w,
+    )
+    return nc, sil.area - nc, nm
+
+
+@nb.njit(cache=True)
+def _render_one(a, b, ra, rb, n, img_w, img_h):  # type: ignore[no-untyped-def]
+    words = (img_w + 63) // 64
+    buf = np.zeros((img_h, words), np.uint64)
+    _draw_particle(a, b, ra, rb, n, buf, 0, 0, img_w, img_h)
+    return buf
+
+
+def render_mask(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    ra: NDArray[np.float64],
+    rb: NDArray[np.float64],
+    size: tuple[int, int],
+    n: int = 0,
+) -> NDArray[np.bool_]:
+    """Particle n drawn as a boolean image of ``size = (width, height)`` by the span code."""
+    w, h = size
+    buf = _render_one(np.ascontiguousarray(a, np.float64), np.ascontiguousarray(b, np.float64),
+                      np.ascontiguousarray(ra, np.float64), np.ascontiguousarray(rb, np.float64),
+                      n, w, h)
+    bits = np.unpackbits(buf.view(np.uint8), axis=1, bitorder="little")
+    return bits[:, :w].astype(bool)
+
+
+def reference_mask(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    ra: NDArray[np.float64],
+    rb: NDArray[np.float64],
+    size: tuple[int, int],
+) -> NDArray[np.bool_]:
+    """One particle's capsules (C, 2), (C,) drawn pixel by pixel: the plain reference.
+
+    A pixel centre is inside a segment when it is in either end disc or in
+    the quadrilateral of the outer tangent points (the convex hull of the
+    two discs). Slow and obvious on purpose.
+    """
+    w, h = size
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
+    out = np.zeros((h, w), dtype=bool)
+    for (ax, ay), (bx, by), r1, r2 in zip(a, b, ra, rb, strict=True):
+        if not np.all(np.isfinite([ax, ay, bx, by])) or r1 <= 0 or r2 <= 0:
+            continue
+        out |= (xs - ax) ** 2 + (ys - ay) ** 2 <= r1 * r1
+        out |= (xs - bx) ** 2 + (ys - by) ** 2 <= r2 * r2
+        d = np.hypot(bx - ax, by - ay)
+        if d <= abs(r1 - r2) or d < 1e-9:
+            continue
+        u = np.array([bx - ax, by - ay]) / d
+        nrm = np.array([-u[1], u[0]])
+        c = (r1 - r2) / d
+        s = np.sqrt(max(0.0, 1 - c * c))
+        e1, e2 = c * u + s * nrm, c * u - s * nrm
+        quad = np.array([[ax, ay] + r1 * e1, [bx, by] + r1 * 0 + r2 * e1,
+                         [bx, by] + r2 * e2, [ax, ay] + r1 * e2])
+        inside = np.ones((h, w), dtype=bool)
+        sign = None
+        for k in range(4):
+            p, q = quad[k], quad[(k + 1) % 4]
+            cross = (q[0] - p[0]) * (ys - p[1]) - (q[1] - p[1]) * (xs - p[0])
+            if sign is None:
+                # orientation from the quad's centre
+                cen = quad.mean(axis=0)
+                sign = np.sign((q[0] - p[0]) * (cen[1] - p[1]) - (q[1] - p[1]) * (cen[0] - p[0]))
+            inside &= cross * sign >= 0
+        out |= inside
+    return out
