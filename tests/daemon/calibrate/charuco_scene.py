@@ -1,0 +1,130 @@
+"""Synthetic camera images of a ChArUco board at known poses (test helper).
+
+The board plane is rendered exactly through a pinhole camera with OpenCV
+distortion: every output pixel is undistorted (`cv2.undistortPoints`) to a
+ray, the ray is intersected with the board plane by the inverse plane
+homography, and the board image is sampled there (`cv2.remap`). Rendering at
+twice the resolution and averaging down (`INTER_AREA`) antialiases edges;
+then blur and noise. Frames exist only in memory (and in tmp_path videos).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.daemon.calibrate.board import BoardSpec, render_board
+
+SUPERSAMPLE = 2
+
+
+@dataclass
+class SceneCamera:
+    """A known camera and its cached undistorted pixel grid (hi-res)."""
+
+    K: NDArray[np.float64]
+    dist: NDArray[np.float64]
+    size: tuple[int, int]
+
+    def __post_init__(self) -> None:
+        s = SUPERSAMPLE
+        w, h = self.size[0] * s, self.size[1] * s
+        K_hi = self.K.copy()
+        K_hi[:2, :2] *= s
+        K_hi[0, 2] = (self.K[0, 2] + 0.5) * s - 0.5
+        K_hi[1, 2] = (self.K[1, 2] + 0.5) * s - 0.5
+        u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+        pts = np.stack([u.ravel(), v.ravel()], axis=1).reshape(-1, 1, 2)
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-12)
+        norm = cv2.undistortPoints(pts, K_hi, self.dist, criteria=crit).reshape(h, w, 2)
+        self.rays = np.concatenate([norm, np.ones((h, w, 1))], axis=2)  # (h, w, 3)
+
+
+def textured_background(size: tuple[int, int], rng: np.random.Generator) -> NDArray[np.float32]:
+    """A smooth grey clutter so the board is not on a flat field (hi-res)."""
+    w, h = size[0] * SUPERSAMPLE, size[1] * SUPERSAMPLE
+    coarse = rng.uniform(60, 160, size=(h // 40 + 2, w // 40 + 2)).astype(np.float32)
+    return cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC)
+
+
+def board_image(spec: BoardSpec, px_per_square: int = 80) -> tuple[NDArray[np.uint8], float, int]:
+    """The board on white paper: image, pixels per metre, margin in pixels."""
+    img = render_board(spec, px_per_square)
+    margin = px_per_square // 2
+    img = cv2.copyMakeBorder(img, margin, margin, margin, margin, cv2.BORDER_CONSTANT, value=255)
+    return img, px_per_square / spec.square_m, margin
+
+
+def render(
+    cam: SceneCamera,
+    board: tuple[NDArray[np.uint8], float, int],
+    rvec: NDArray[np.float64],
+    tvec: NDArray[np.float64],
+    rng: np.random.Generator,
+    *,
+    background: NDArray[np.float32] | None = None,
+    noise: float = 2.0,
+    blur: float = 0.6,
+    paper: float = 235.0,
+) -> NDArray[np.uint8]:
+    """Grey image of the board at pose (rvec, tvec) = board -> camera."""
+    img, ppm, margin = board
+    R = cv2.Rodrigues(np.asarray(rvec, np.float64))[0]
+    H = np.column_stack([R[:, 0], R[:, 1], np.asarray(tvec, np.float64)])  # board (X,Y,1) -> ray
+    b = cam.rays @ np.linalg.inv(H).T  # (h, w, 3) board homogeneous
+    with np.errstate(divide="ignore", invalid="ignore"):
+        X = b[..., 0] / b[..., 2]
+        Y = b[..., 1] / b[..., 2]
+    behind = ~(b[..., 2] > 0)
+    mapx = (X * ppm - 0.5 + margin).astype(np.float32)
+    mapy = (Y * ppm - 0.5 + margin).astype(np.float32)
+    mapx[behind] = -1e6
+    mapy[behind] = -1e6
+    src = img.astype(np.float32) * (paper / 255.0)
+    ones = np.ones_like(src)
+    tex = cv2.remap(
+        src, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+    )
+    cover = cv2.remap(
+        ones, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+    )
+    if background is None:
+        background = np.full(tex.shape, 110.0, np.float32)
+    hi = tex + (1.0 - cover) * background
+    out = cv2.resize(hi, cam.size, interpolation=cv2.INTER_AREA)
+    if blur > 0:
+        out = cv2.GaussianBlur(out, (0, 0), blur)
+    out = out + rng.normal(0.0, noise, out.shape).astype(np.float32)
+    return np.clip(np.round(out), 0, 255).astype(np.uint8)
+
+
+def rot(ax: float, ay: float, az: float) -> NDArray[np.float64]:
+    """Rotation Rz(az) Ry(ay) Rx(ax), degrees."""
+    a, b, c = np.radians([ax, ay, az])
+    Rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+    Ry = np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
+    Rz = np.array([[np.cos(c), -np.sin(c), 0], [np.sin(c), np.cos(c), 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def waving_poses(
+    spec: BoardSpec, cam: SceneCamera, n: int, rng: np.random.Generator
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Board poses a person waving it would give: spread over the image, tilted, near and far."""
+    w, h = cam.size
+    centre_b = np.array([spec.size_m[0] / 2, spec.size_m[1] / 2, 0.0])
+    grid = [(x, y) for y in (0.3, 0.5, 0.7) for x in (0.3, 0.5, 0.7)]
+    poses = []
+    for i in range(n):
+        gx, gy = grid[i % len(grid)] if i < len(grid) else rng.uniform(0.3, 0.7, 2)
+        gx, gy = gx + rng.uniform(-0.05, 0.05), gy + rng.uniform(-0.05, 0.05)
+        z = rng.uniform(0.40, 0.65)
+        sx, sy = rng.choice([-1, 1], 2)
+        R = rot(sx * rng.uniform(15, 40), sy * rng.uniform(15, 40), rng.uniform(-25, 25))
+        ray = np.linalg.solve(cam.K, np.array([gx * w, gy * h, 1.0]))
+        t = z * ray - R @ centre_b
+        poses.append((cv2.Rodrigues(R)[0].ravel(), t))
+    return poses
