@@ -16,8 +16,8 @@ from gaitwatch.daemon.calibrate.board import (
     BoardDetector,
     BoardError,
     BoardSpec,
-    parse_board,
     page_mm,
+    parse_board,
     parse_squares,
     write_board,
 )
