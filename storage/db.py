@@ -1,0 +1,190 @@
+"""The SQLite database: one engine per process, WAL, foreign keys, a busy timeout, and the
+schema migrated to the newest Alembic revision when it is opened.
+
+Use::
+
+    from gaitwatch.storage.db import open_database
+
+    db = open_database("/var/lib/gaitwatch/gaitwatch.db")   # creates (mode 0600) and migrates
+    with db.session(write=True) as session:                 # commits on exit, rolls back on error
+        ...
+    db.close()
+
+`Database(path)` only connects; `open_database(path)` connects and runs the migrations of
+this package (``gaitwatch/storage/migrations``), so no ``alembic.ini`` is needed at run time.
+
+Transactions: pysqlite's own transaction handling is switched off and every session
+transaction starts with an explicit ``BEGIN``, so reads see one consistent snapshot and
+writes are atomic. ``session(write=True)`` starts with ``BEGIN IMMEDIATE``: it takes the
+write lock up front (waiting up to the busy timeout for another writer) instead of failing
+with ``SQLITE_BUSY`` when a read-then-write transaction meets a concurrent commit. Readers
+never block the writer, and the writer never blocks readers (WAL).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sqlite3
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from alembic import command
+from alembic.config import Config
+from alembic.runtime.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.orm import Session
+
+logger = logging.getLogger(__name__)
+
+MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
+DEFAULT_BUSY_TIMEOUT_S = 10.0
+_BEGIN_OPTION = "gaitwatch_begin"
+
+
+def _create_private_file(path: Path) -> None:
+    """Create an empty database file readable by its owner only (0600), if it is absent.
+
+    SQLite creates its ``-wal`` and ``-shm`` files with the permissions of the database
+    file, so they are private too.
+    """
+    if path.exists():
+        mode = path.stat().st_mode & 0o777
+        if mode & 0o077:
+            logger.warning(
+                "database %s is readable by others (mode %o); setting it to 0600", path, mode
+            )
+            path.chmod(0o600)
+        return
+    if not path.parent.is_dir():
+        raise FileNotFoundError(
+            f"cannot create the database {path}: the folder {path.parent} does not exist; "
+            "create it or set [storage] database to a path in an existing folder"
+        )
+    try:
+        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+    except FileExistsError:
+        return  # another process created it meanwhile
+    os.close(fd)
+    path.chmod(0o600)  # in case the umask removed owner bits
+
+
+class Database:
+    """One SQLite database file, with an engine configured for WAL and a busy timeout.
+
+    Parameters
+    ----------
+    path
+        The database file; created mode 0600 when absent (its folder must exist).
+    busy_timeout_s
+        How long a statement waits for a lock held by another connection before failing.
+    """
+
+    def __init__(
+        self, path: str | os.PathLike[str], *, busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S
+    ):
+        self.path = Path(path)
+        self.busy_timeout_s = busy_timeout_s
+        _create_private_file(self.path)
+        self.engine: Engine = create_engine(
+            f"sqlite:///{self.path}",
+            connect_args={"timeout": busy_timeout_s, "check_same_thread": False},
+        )
+        event.listen(self.engine, "connect", self._on_connect)
+        event.listen(self.engine, "begin", _on_begin)
+        self._write_engine = self.engine.execution_options(**{_BEGIN_OPTION: "IMMEDIATE"})
+
+    def _on_connect(self, dbapi_connection: sqlite3.Connection, _record: Any) -> None:
+        # Let SQLAlchemy's "begin" event emit BEGIN, rather than pysqlite guessing.
+        dbapi_connection.isolation_level = None
+        cursor = dbapi_connection.cursor()
+        try:
+            cursor.execute("PRAGMA journal_mode=WAL")
+            cursor.execute("PRAGMA foreign_keys=ON")
+            cursor.execute(f"PRAGMA busy_timeout={int(self.busy_timeout_s * 1000)}")
+            # NORMAL is safe in WAL: a crash loses no committed transaction that the
+            # OS flushed, and never leaves a half one; power loss may drop the last few.
+            cursor.execute("PRAGMA synchronous=NORMAL")
+        finally:
+            cursor.close()
+
+    @contextmanager
+    def session(self, *, write: bool = False) -> Iterator[Session]:
+        """A session in one transaction: committed on normal exit, rolled back on error.
+
+        Pass ``write=True`` for a session that writes (it takes the write lock at BEGIN).
+        """
+        bind = self._write_engine if write else self.engine
+        with Session(bind, expire_on_commit=False) as session:
+            try:
+                yield session
+                session.commit()
+            except BaseException:
+                session.rollback()
+                raise
+
+    def revision(self) -> str | None:
+        """The schema revision the database is at (Alembic's), or None for an empty file."""
+        with self.engine.connect() as conn:
+            return MigrationContext.configure(conn).get_current_revision()
+
+    def close(self) -> None:
+        """Close every pooled connection (a checkpoint folds the WAL back into the file)."""
+        self.engine.dispose()
+
+    def __enter__(self) -> Database:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Database({str(self.path)!r})"
+
+
+def _on_begin(conn: Any) -> None:
+    mode = conn.get_execution_options().get(_BEGIN_OPTION, "DEFERRED")
+    conn.exec_driver_sql(f"BEGIN {mode}")
+
+
+def alembic_config() -> Config:
+    """An Alembic configuration pointing at this package's migrations (no ini file)."""
+    config = Config()
+    config.set_main_option("script_location", str(MIGRATIONS_DIR))
+    return config
+
+
+def head_revision() -> str:
+    """The newest schema revision this version of gaitwatch knows."""
+    head = ScriptDirectory.from_config(alembic_config()).get_current_head()
+    if head is None:
+        raise RuntimeError(f"no migration found in {MIGRATIONS_DIR}; the install is broken")
+    return head
+
+
+def upgrade(database: Database, revision: str = "head") -> None:
+    """Migrate the database to ``revision`` (default: the newest), in one transaction."""
+    config = alembic_config()
+    before = database.revision()
+    with database._write_engine.begin() as conn:
+        config.attributes["connection"] = conn
+        command.upgrade(config, revision)
+    after = database.revision()
+    if before != after:
+        logger.info("database %s migrated from %s to %s", database.path, before, after)
+
+
+def open_database(
+    path: str | os.PathLike[str], *, busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S
+) -> Database:
+    """Open (creating it mode 0600 if needed) and migrate the database at ``path``."""
+    database = Database(path, busy_timeout_s=busy_timeout_s)
+    try:
+        upgrade(database)
+    except Exception:
+        database.close()
+        raise
+    return database
