@@ -107,8 +107,12 @@ DOF_INDEX: dict[str, int] = {n: i for i, n in enumerate(DOF_NAMES)}
 # Which chain each DOF moves: documentation, and the IPF uses it to know
 # which segments a DOF can change.
 DOF_CHAIN: tuple[str, ...] = (
-    ("root",) * 6 + ("trunk",) * 5 + ("left_leg",) * 6 + ("right_leg",) * 6
-    + ("left_arm",) * 4 + ("right_arm",) * 4
+    ("root",) * 6
+    + ("trunk",) * 5
+    + ("left_leg",) * 6
+    + ("right_leg",) * 6
+    + ("left_arm",) * 4
+    + ("right_arm",) * 4
 )
 
 _INF = np.inf
@@ -261,8 +265,11 @@ _CAPSULES: tuple[tuple[str, str, str, str], ...] = (
 CAPSULE_NAMES: tuple[str, ...] = tuple(c[0] for c in _CAPSULES)
 # The capsules that only the leg DOFs move (used to group renders in the IPF).
 LEG_CAPSULES: dict[str, tuple[int, ...]] = {
-    side: tuple(i for i, c in enumerate(_CAPSULES) if c[0][:2] == f"{side}_" and
-                c[0][2:] in ("thigh", "shank", "foot"))
+    side: tuple(
+        i
+        for i, c in enumerate(_CAPSULES)
+        if c[0][:2] == f"{side}_" and c[0][2:] in ("thigh", "shank", "foot")
+    )
     for side in ("l", "r")
 }
 
@@ -286,7 +293,9 @@ class BodyModel:
         self.lower, self.upper = lo, hi
 
     # ------------------------------------------------------------------ state
-    def neutral(self, x: float = 0.0, y: float = 0.0, heading_deg: float = 0.0) -> NDArray[np.float64]:
+    def neutral(
+        self, x: float = 0.0, y: float = 0.0, heading_deg: float = 0.0
+    ) -> NDArray[np.float64]:
         """Standing upright at (x, y) facing ``heading_deg``: a (31,) configuration."""
         q = np.zeros(N_DOF)
         q[0], q[1], q[3] = x, y, heading_deg
@@ -302,6 +311,20 @@ class BodyModel:
         Q[..., 3] = (Q[..., 3] + 180.0) % 360.0 - 180.0
         return Q
 
+    def ground(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Configurations (N, 31) with root_z set so the lowest heel or toe touches the floor.
+
+        Walking has no flight phase: one foot is always on the floor. Setting
+        the sacrum height from that contact removes a DOF from the search and
+        fixes the depth ambiguity of a single view (a model cannot float
+        nearer the camera). Results are clamped to the root_z range.
+        """
+        Q = np.array(Q, dtype=np.float64, copy=True)
+        f = self._frames(Q)
+        low = np.min(np.stack([f[k][:, 2] for k in ("l_heel", "r_heel", "l_toe", "r_toe")]), axis=0)
+        Q[:, 2] = np.clip(Q[:, 2] - low, self.lower[2], self.upper[2])
+        return Q
+
     # --------------------------------------------------------------- kinematics
     def _frames(self, Q: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
         """All 19 points plus the extra flesh points, each (N, 3)."""
@@ -311,27 +334,41 @@ class BodyModel:
         pts: dict[str, NDArray[np.float64]] = {}
         root = Q[:, 0:3]
         # pelvis: heading about z, obliquity about x (forward), tilt about y (left).
-        R_p = _mm(_mm(_rot(2, d["heading"]), _rot(0, d["pelvis_obliquity"])), _rot(1, d["pelvis_tilt"]))
+        R_p = _mm(
+            _mm(_rot(2, d["heading"]), _rot(0, d["pelvis_obliquity"])), _rot(1, d["pelvis_tilt"])
+        )
         pts["sacrum"] = root
         # trunk: positive flexion leans forward (Ry(+) tips z toward x).
-        R_t = _mm(_mm(_mm(R_p, _rot(1, d["trunk_flexion"])), _rot(0, d["trunk_lateral"])),
-                  _rot(2, d["trunk_rotation"]))
+        R_t = _mm(
+            _mm(_mm(R_p, _rot(1, d["trunk_flexion"])), _rot(0, d["trunk_lateral"])),
+            _rot(2, d["trunk_rotation"]),
+        )
         up = np.array([0.0, 0.0, 1.0])
         pts["neck"] = root + _mv(R_t, up * s.trunk)
         R_h = _mm(_mm(R_t, _rot(1, d["neck_flexion"])), _rot(2, d["neck_rotation"]))
         pts["head"] = pts["neck"] + _mv(R_h, up * s.neck_to_head)
         off = np.array([0.0, s.trunk_half_depth_offset, 0.0])
         for side, sign in (("l", 1.0), ("r", -1.0)):
-            pts[f"trunk_{side}_bottom"] = root + _mv(R_p, sign * off + np.array([0, 0, 0.04 * s.height]))
-            pts[f"trunk_{side}_top"] = pts["neck"] + _mv(R_t, sign * off - np.array([0, 0, 0.06 * s.height]))
+            pts[f"trunk_{side}_bottom"] = root + _mv(
+                R_p, sign * off + np.array([0, 0, 0.04 * s.height])
+            )
+            pts[f"trunk_{side}_top"] = pts["neck"] + _mv(
+                R_t, sign * off - np.array([0, 0, 0.06 * s.height])
+            )
         down = np.array([0.0, 0.0, -1.0])
         for side, sign in (("l", 1.0), ("r", -1.0)):
             # arms: shoulder frame from the trunk; Ry(-flexion) swings the arm forward,
             # Rx(+-abduction) swings it out to that side.
-            sh = pts["neck"] + _mv(R_t, np.array([0.0, sign * s.shoulder_half_width, -s.shoulder_drop]))
-            R_ua = _mm(_mm(_mm(R_t, _rot(1, -d[f"{side}_shoulder_flexion"])),
-                           _rot(0, sign * d[f"{side}_shoulder_abduction"])),
-                       _rot(2, d[f"{side}_shoulder_rotation"]))
+            sh = pts["neck"] + _mv(
+                R_t, np.array([0.0, sign * s.shoulder_half_width, -s.shoulder_drop])
+            )
+            R_ua = _mm(
+                _mm(
+                    _mm(R_t, _rot(1, -d[f"{side}_shoulder_flexion"])),
+                    _rot(0, sign * d[f"{side}_shoulder_abduction"]),
+                ),
+                _rot(2, d[f"{side}_shoulder_rotation"]),
+            )
             el = sh + _mv(R_ua, down * s.upper_arm)
             R_fa = _mm(R_ua, _rot(1, -d[f"{side}_elbow_flexion"]))
             wr = el + _mv(R_fa, down * s.forearm)
@@ -339,14 +376,20 @@ class BodyModel:
             pts[f"{side}_hand"] = wr + _mv(R_fa, down * (0.5 * s.hand))
             # legs: Ry(-flexion) brings the thigh forward; Ry(+knee) folds the shank back.
             hip = root + _mv(R_p, np.array([0.0, sign * s.hip_half_width, 0.0]))
-            R_th = _mm(_mm(_mm(R_p, _rot(1, -d[f"{side}_hip_flexion"])),
-                           _rot(0, sign * d[f"{side}_hip_abduction"])),
-                       _rot(2, sign * d[f"{side}_hip_rotation"]))
+            R_th = _mm(
+                _mm(
+                    _mm(R_p, _rot(1, -d[f"{side}_hip_flexion"])),
+                    _rot(0, sign * d[f"{side}_hip_abduction"]),
+                ),
+                _rot(2, sign * d[f"{side}_hip_rotation"]),
+            )
             knee = hip + _mv(R_th, down * s.thigh)
             R_sh = _mm(R_th, _rot(1, d[f"{side}_knee_flexion"]))
             ankle = knee + _mv(R_sh, down * s.shank)
-            R_ft = _mm(_mm(R_sh, _rot(1, -d[f"{side}_ankle_flexion"])),
-                       _rot(0, -sign * d[f"{side}_ankle_inversion"]))
+            R_ft = _mm(
+                _mm(R_sh, _rot(1, -d[f"{side}_ankle_flexion"])),
+                _rot(0, -sign * d[f"{side}_ankle_inversion"]),
+            )
             heel = ankle + _mv(R_ft, np.array([-s.heel_back, 0.0, -s.ankle_height]))
             toe = ankle + _mv(R_ft, np.array([s.toe_forward, 0.0, -0.6 * s.ankle_height]))
             pts[f"{side}_hip"], pts[f"{side}_knee"], pts[f"{side}_ankle"] = hip, knee, ankle
@@ -381,8 +424,14 @@ class BodyModel:
     def dof_table(self) -> list[dict[str, object]]:
         """Each DOF with its index, name, range and chain, for documentation and the CLI."""
         return [
-            {"index": i, "name": n, "min": float(self.lower[i]), "max": float(self.upper[i]),
-             "unit": "m" if i < 3 else "deg", "chain": DOF_CHAIN[i]}
+            {
+                "index": i,
+                "name": n,
+                "min": float(self.lower[i]),
+                "max": float(self.upper[i]),
+                "unit": "m" if i < 3 else "deg",
+                "chain": DOF_CHAIN[i],
+            }
             for i, n in enumerate(DOF_NAMES)
         ]
 
@@ -392,4 +441,6 @@ def joint_index(name: str) -> int:
     try:
         return JOINT_INDEX[name]
     except KeyError:
-        raise ValueError(f"{name!r} is not a model point; expected one of {', '.join(JOINTS)}") from None
+        raise ValueError(
+            f"{name!r} is not a model point; expected one of {', '.join(JOINTS)}"
+        ) from None

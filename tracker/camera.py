@@ -98,8 +98,10 @@ class Camera:
         """Depth along the optical axis of world points (..., 3) -> (...)."""
         return self.to_camera(X)[..., 2]
 
-    def pixel_ray(self, uv: NDArray[np.floating[Any]]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """World ray (origin (3,), unit directions (..., 2)->(..., 3)) through pixels, undistorted."""
+    def pixel_ray(
+        self, uv: NDArray[np.floating[Any]]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World ray through pixels (..., 2), undistorted: origin (3,), unit directions (..., 3)."""
         pts = np.asarray(uv, np.float64).reshape(-1, 1, 2)
         norm = cv2.undistortPoints(pts, self.K, self.dist).reshape(-1, 2)
         dirs_c = np.concatenate([norm, np.ones((norm.shape[0], 1))], axis=1)
@@ -107,7 +109,9 @@ class Camera:
         dirs_w /= np.linalg.norm(dirs_w, axis=1, keepdims=True)
         return self.center, dirs_w.reshape(*np.shape(uv)[:-1], 3)
 
-    def floor_point(self, uv: NDArray[np.floating[Any]], height: float = 0.0) -> NDArray[np.float64]:
+    def floor_point(
+        self, uv: NDArray[np.floating[Any]], height: float = 0.0
+    ) -> NDArray[np.float64]:
         """Intersect the rays through pixels (..., 2) with the plane z = height -> (..., 3).
 
         Rays parallel to or pointing away from the plane give NaN.
@@ -126,7 +130,9 @@ class Camera:
         K[0, 2] = (self.K[0, 2] + 0.5) * factor - 0.5
         K[1, 2] = (self.K[1, 2] + 0.5) * factor - 0.5
         size = (max(1, round(self.size[0] * factor)), max(1, round(self.size[1] * factor)))
-        return Camera(self.name, size, K, self.dist.copy(), self.rvec.copy(), self.tvec.copy(), self.table)
+        return Camera(
+            self.name, size, K, self.dist.copy(), self.rvec.copy(), self.tvec.copy(), self.table
+        )
 
     def to_table(self) -> dict[str, Any]:
         """The TOML table of this camera (spec section 2)."""
@@ -140,7 +146,9 @@ class Camera:
         }
 
 
-def _numbers(table: str, key: str, value: Any, shape: tuple[int, ...] | None) -> NDArray[np.float64]:
+def _numbers(
+    table: str, key: str, value: Any, shape: tuple[int, ...] | None
+) -> NDArray[np.float64]:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):

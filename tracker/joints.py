@@ -38,7 +38,7 @@ LOWER_BODY: tuple[str, ...] = ("l_hip", "r_hip", "l_knee", "r_knee", "l_ankle", 
 
 
 def mirror_name(name: str) -> str:
-    """The same point on the other side ('l_knee' <-> 'r_knee'); central points map to themselves."""
+    """The same point on the other side ('l_knee' <-> 'r_knee'); central points are their own."""
     if name.startswith("l_"):
         return "r_" + name[2:]
     if name.startswith("r_"):

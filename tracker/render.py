@@ -85,8 +85,17 @@ def _hull_tangents(ax, ay, ar, bx, by, br):  # type: ignore[no-untyped-def]
     e1y = c * uy + s * ny
     e2x = c * ux - s * nx
     e2y = c * uy - s * ny
-    return (True, ax + ar * e1x, ay + ar * e1y, ax + ar * e2x, ay + ar * e2y,
-            bx + br * e1x, by + br * e1y, bx + br * e2x, by + br * e2y)
+    return (
+        True,
+        ax + ar * e1x,
+        ay + ar * e1y,
+        ax + ar * e2x,
+        ay + ar * e2y,
+        bx + br * e1x,
+        by + br * e1y,
+        bx + br * e2x,
+        by + br * e2y,
+    )
 
 
 @nb.njit(cache=True, inline="always")
@@ -165,8 +174,14 @@ def _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h):  # type:
         by = b[n, c, 1]
         ar = ra[n, c]
         br = rb[n, c]
-        if not (np.isfinite(ax) and np.isfinite(ay) and np.isfinite(bx) and np.isfinite(by)
-                and ar > 0 and br > 0):
+        if not (
+            np.isfinite(ax)
+            and np.isfinite(ay)
+            and np.isfinite(bx)
+            and np.isfinite(by)
+            and ar > 0
+            and br > 0
+        ):
             continue
         tang = _hull_tangents(ax, ay, ar, bx, by, br)
         ylo = int(np.ceil(min(ay - ar, by - br)))
@@ -257,7 +272,10 @@ def overlap_counts(
         np.ascontiguousarray(b, np.float64),
         np.ascontiguousarray(ra, np.float64),
         np.ascontiguousarray(rb, np.float64),
-        sil.bits, x0, y0, w,
+        sil.bits,
+        x0,
+        y0,
+        w,
     )
     return nc, sil.area - nc, nm
 
@@ -280,9 +298,15 @@ def render_mask(
 ) -> NDArray[np.bool_]:
     """Particle n drawn as a boolean image of ``size = (width, height)`` by the span code."""
     w, h = size
-    buf = _render_one(np.ascontiguousarray(a, np.float64), np.ascontiguousarray(b, np.float64),
-                      np.ascontiguousarray(ra, np.float64), np.ascontiguousarray(rb, np.float64),
-                      n, w, h)
+    buf = _render_one(
+        np.ascontiguousarray(a, np.float64),
+        np.ascontiguousarray(b, np.float64),
+        np.ascontiguousarray(ra, np.float64),
+        np.ascontiguousarray(rb, np.float64),
+        n,
+        w,
+        h,
+    )
     bits = np.unpackbits(buf.view(np.uint8), axis=1, bitorder="little")
     return bits[:, :w].astype(bool)
 
@@ -316,8 +340,14 @@ def reference_mask(
         c = (r1 - r2) / d
         s = np.sqrt(max(0.0, 1 - c * c))
         e1, e2 = c * u + s * nrm, c * u - s * nrm
-        quad = np.array([[ax, ay] + r1 * e1, [bx, by] + r1 * 0 + r2 * e1,
-                         [bx, by] + r2 * e2, [ax, ay] + r1 * e2])
+        quad = np.array(
+            [
+                [ax, ay] + r1 * e1,
+                [bx, by] + r1 * 0 + r2 * e1,
+                [bx, by] + r2 * e2,
+                [ax, ay] + r1 * e2,
+            ]
+        )
         inside = np.ones((h, w), dtype=bool)
         sign = None
         for k in range(4):

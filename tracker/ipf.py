@@ -1,0 +1,275 @@
+"""Interval Particle Filtering (Saboune & Charpillet, 2005).
+
+One iteration per frame, three steps, no dynamic model:
+
+1. *Selection*: sort the N weighted particles of the previous frame and keep
+   the M heaviest *distinct* ones.
+2. *Prediction*: split each configuration into L, the 'interesting' DOFs,
+   and R, the rest. Replace L by a deterministic grid of I neighbours
+   (``grid_points`` values per DOF, spaced ``interval_deg / (grid_points - 1)``
+   apart and centred on the particle: -5, 0, +5 degrees for the paper's 10
+   degree interval, so I = 3^4 = 81 for hips and knees of both legs), and add
+   white noise to R. Clamp to the joint ranges. N = M * I (6561 for the paper).
+3. *Measure*: weigh every particle against the frame's silhouettes. The
+   estimate is the heaviest particle.
+
+The white noise on R is drawn once per selected particle and shared by its I
+neighbours (``noise_per="group"``, the default), or drawn for each particle
+(``noise_per="particle"``). Sharing it keeps the I neighbours of a group
+identical but for the leg angles, which the performance work exploits.
+
+Initialisation is an exhaustive search over a grid of plausible
+configurations (`initial_grid`), as in the paper.
+
+The filter never calls the likelihood itself: the caller predicts, weighs,
+and updates, so it stays pure and testable::
+
+    ipf = IntervalParticleFilter(model, IPFConfig(), rng)
+    ipf.initialise(Q0, W0)
+    Q = ipf.predict()              # (M * I, 31)
+    ipf.update(Q, weights(Q))      # sets the estimate
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.body_model import DOF_INDEX, DOF_NAMES, N_DOF, BodyModel
+
+# Standard deviation of the white noise on the R DOFs, per frame at 20 fps
+# (metres for root_x/y/z, degrees for angles). Root motion is also recentred by
+# the silhouette's own displacement (see `IntervalParticleFilter.predict`).
+DEFAULT_NOISE: dict[str, float] = {
+    "root_x": 0.015,
+    "root_y": 0.015,
+    "root_z": 0.008,
+    "heading": 2.0,
+    "pelvis_tilt": 0.7,
+    "pelvis_obliquity": 0.7,
+    "trunk_flexion": 1.0,
+    "trunk_lateral": 0.7,
+    "trunk_rotation": 1.0,
+    "neck_flexion": 1.0,
+    "neck_rotation": 1.0,
+    "l_hip_abduction": 1.0,
+    "r_hip_abduction": 1.0,
+    "l_hip_rotation": 1.0,
+    "r_hip_rotation": 1.0,
+    "l_ankle_flexion": 4.0,
+    "r_ankle_flexion": 4.0,
+    "l_ankle_inversion": 0.5,
+    "r_ankle_inversion": 0.5,
+    "l_shoulder_flexion": 4.0,
+    "r_shoulder_flexion": 4.0,
+    "l_shoulder_abduction": 1.0,
+    "r_shoulder_abduction": 1.0,
+    "l_shoulder_rotation": 1.0,
+    "r_shoulder_rotation": 1.0,
+    "l_elbow_flexion": 4.0,
+    "r_elbow_flexion": 4.0,
+    # the interesting DOFs get no noise by default: the grid covers them
+    "l_hip_flexion": 0.0,
+    "r_hip_flexion": 0.0,
+    "l_knee_flexion": 0.0,
+    "r_knee_flexion": 0.0,
+}
+
+PAPER_INTERESTING: tuple[str, ...] = (
+    "l_hip_flexion",
+    "l_knee_flexion",
+    "r_hip_flexion",
+    "r_knee_flexion",
+)
+
+
+@dataclass(frozen=True)
+class IPFConfig:
+    """Parameters of the filter; the defaults are the paper's (M = 81, I = 81, 10 degrees)."""
+
+    M: int = 81
+    interval_deg: float = 10.0
+    grid_points: int = 3
+    interesting: tuple[str, ...] = PAPER_INTERESTING
+    noise: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_NOISE))
+    noise_per: str = "group"
+    grounded: bool = True  # root height from the lowest foot (walking has no flight phase)
+
+    def __post_init__(self) -> None:
+        if self.M < 1:
+            raise ValueError(f"M={self.M}: need at least one selected particle")
+        if self.grid_points < 1:
+            raise ValueError(f"grid_points={self.grid_points}: need at least one value per DOF")
+        if self.interval_deg < 0:
+            raise ValueError(f"interval_deg={self.interval_deg}: must be >= 0")
+        for name in (*self.interesting, *self.noise):
+            if name not in DOF_INDEX:
+                raise ValueError(f"{name!r} is not a DOF; expected one of {', '.join(DOF_NAMES)}")
+        if self.noise_per not in ("group", "particle"):
+            raise ValueError(f"noise_per={self.noise_per!r}: expected 'group' or 'particle'")
+
+    @property
+    def I(self) -> int:  # noqa: E743 - the paper's name
+        """Neighbours per selected particle: grid_points ** len(interesting)."""
+        return self.grid_points ** len(self.interesting)
+
+    @property
+    def N(self) -> int:
+        """Particles per frame, M * I."""
+        return self.M * self.I
+
+
+def neighbour_offsets(cfg: IPFConfig) -> NDArray[np.float64]:
+    """The (I, 31) grid of offsets applied to a selected particle's L DOFs.
+
+    Values per DOF are evenly spaced over [-interval/2, +interval/2]
+    (a single value means 0).
+
+    >>> neighbour_offsets(IPFConfig()).shape
+    (81, 31)
+    """
+    if cfg.grid_points == 1:
+        values = np.zeros(1)
+    else:
+        half = cfg.interval_deg / 2.0
+        values = np.linspace(-half, half, cfg.grid_points)
+    idx = [DOF_INDEX[n] for n in cfg.interesting]
+    grid = np.array(list(itertools.product(values, repeat=len(idx))), dtype=np.float64)
+    offsets = np.zeros((grid.shape[0], N_DOF))
+    offsets[:, idx] = grid
+    return offsets
+
+
+def select_distinct(
+    Q: NDArray[np.float64], W: NDArray[np.float64], M: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The M heaviest distinct configurations of (N, 31), heaviest first.
+
+    Two particles are the same configuration when every DOF agrees to 1e-9.
+    With fewer than M distinct particles, the heaviest are repeated (the noise
+    on R makes the copies differ after prediction).
+    """
+    order = np.argsort(-W, kind="stable")
+    Qs, Ws = Q[order], W[order]
+    _, first = np.unique(np.round(Qs, 9), axis=0, return_index=True)
+    keep = np.sort(first)[:M]
+    if keep.size < M:
+        keep = np.resize(keep, M)
+    return Qs[keep], Ws[keep]
+
+
+class IntervalParticleFilter:
+    """The IPF's particle set and its selection / prediction / update steps."""
+
+    def __init__(
+        self,
+        model: BodyModel,
+        config: IPFConfig | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self.model = model
+        self.config = config or IPFConfig()
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.offsets = neighbour_offsets(self.config)
+        self.sigma = np.array([self.config.noise.get(n, 0.0) for n in DOF_NAMES])
+        self.particles: NDArray[np.float64] | None = None
+        self.weights: NDArray[np.float64] | None = None
+
+    @property
+    def estimate(self) -> NDArray[np.float64]:
+        """The heaviest particle (31,) of the last update."""
+        if self.particles is None or self.weights is None:
+            raise RuntimeError("the filter has no particles yet: call initialise() first")
+        return self.particles[int(np.argmax(self.weights))]
+
+    @property
+    def best_weight(self) -> float:
+        """Weight of the estimate."""
+        if self.weights is None:
+            raise RuntimeError("the filter has no particles yet: call initialise() first")
+        return float(np.max(self.weights))
+
+    def initialise(self, Q: NDArray[np.float64], W: NDArray[np.float64]) -> None:
+        """Start from weighed particles, e.g. the exhaustive grid of the first frame."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=np.float64))
+        W = np.asarray(W, dtype=np.float64)
+        if Q.shape != (W.shape[0], N_DOF):
+            raise ValueError(f"particles {Q.shape} and weights {W.shape} do not match (N, {N_DOF})")
+        self.particles, self.weights = Q, W
+
+    def predict(
+        self, shift: NDArray[np.float64] | None = None, noise_scale: float = 1.0
+    ) -> NDArray[np.float64]:
+        """Selection and prediction: the (M * I, 31) particles to weigh next.
+
+        ``shift`` (31,) is added to every selected particle before its grid is
+        built: the pipeline passes the displacement of the body origin seen in
+        the silhouettes, so the root follows the person without a dynamic model.
+        """
+        if self.particles is None or self.weights is None:
+            raise RuntimeError("the filter has no particles yet: call initialise() first")
+        cfg = self.config
+        S, _ = select_distinct(self.particles, self.weights, cfg.M)  # (M, 31)
+        if shift is not None:
+            S = S + shift
+        sigma = self.sigma * noise_scale
+        if cfg.noise_per == "group":
+            S = (
+                S + self.rng.standard_normal(S.shape) * sigma
+            )  # R += white noise, shared by the group
+            Q = (S[:, None, :] + self.offsets[None, :, :]).reshape(-1, N_DOF)
+        else:
+            Q = (S[:, None, :] + self.offsets[None, :, :]).reshape(-1, N_DOF)
+            Q = Q + self.rng.standard_normal(Q.shape) * sigma
+        Q = self.model.clamp(Q)
+        return self.model.ground(Q) if cfg.grounded else Q
+
+    def update(self, Q: NDArray[np.float64], W: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Measure step: keep the weighed particles; returns the estimate."""
+        self.initialise(Q, W)
+        return self.estimate
+
+
+def initial_grid(
+    model: BodyModel,
+    origin_xy: NDArray[np.float64],
+    *,
+    headings_deg: NDArray[np.float64] | None = None,
+    hip_deg: tuple[float, ...] = (-20.0, 0.0, 20.0, 35.0),
+    knee_deg: tuple[float, ...] = (0.0, 25.0, 50.0),
+    xy_offsets_m: tuple[float, ...] = (-0.12, 0.0, 0.12),
+) -> NDArray[np.float64]:
+    """The exhaustive grid of plausible walking configurations around a body origin.
+
+    Every combination of heading, both hips' and knees' flexion and a small
+    offset of the origin on the floor; the rest of the body neutral, the
+    sacrum at its walking height. Returns (K, 31).
+    """
+    if headings_deg is None:
+        headings_deg = np.arange(-180.0, 180.0, 30.0)
+    base = model.neutral(float(origin_xy[0]), float(origin_xy[1]))
+    base[2] = 0.52 * model.height_m
+    iH, iKl, iHr, iKr = (
+        DOF_INDEX[n] for n in ("l_hip_flexion", "l_knee_flexion", "r_hip_flexion", "r_knee_flexion")
+    )
+    combos = np.array(
+        list(
+            itertools.product(
+                headings_deg, hip_deg, knee_deg, hip_deg, knee_deg, xy_offsets_m, xy_offsets_m
+            )
+        )
+    )
+    Q = np.repeat(base[None, :], combos.shape[0], axis=0)
+    Q[:, 3] = combos[:, 0]
+    Q[:, iH], Q[:, iKl], Q[:, iHr], Q[:, iKr] = (
+        combos[:, 1],
+        combos[:, 2],
+        combos[:, 3],
+        combos[:, 4],
+    )
+    Q[:, 0] += combos[:, 5]
+    Q[:, 1] += combos[:, 6]
+    return model.ground(model.clamp(Q))
