@@ -34,7 +34,8 @@ Flag thresholds, and why:
 - double support up 5 percentage points or more on the baseline (Verghese et al., J Am
   Geriatr Soc 2009: longer double support with fall risk).
 - step asymmetry at 10 % or more and 5 points above the baseline.
-- the balance indicator's own level when it is not the lowest-risk one.
+- the balance indicator's level 'moderate' (warning) or 'poor' (alert), with its
+  explanation.
 - no walk measured on the day, and many walks that could not be measured (a camera or
   tracking problem to check rather than a health finding).
 """
@@ -77,16 +78,16 @@ DOUBLE_SUPPORT_RISE_PTS = 5.0
 ASYMMETRY_PCT = 10.0
 ASYMMETRY_RISE_PTS = 5.0
 MIN_BASELINE_EPISODES = 5
-#: Balance levels that are not flagged (the lowest-risk ones, whatever the indicator calls them).
-CALM_LEVELS = frozenset({"low", "normal", "good", "ok", "none", "minimal", "unknown", ""})
+#: Levels of `assess_balance` that are flagged, with the flag's severity.
+FLAGGED_LEVELS = {"moderate": "warning", "poor": "alert"}
 
 
-def _plain(value: Any) -> Any:
+def to_plain(value: Any) -> Any:
     """JSON-ready copy: numpy scalars to Python, floats rounded, tuples to lists."""
     if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): to_plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
+        return [to_plain(v) for v in value]
     if hasattr(value, "item") and callable(value.item):  # numpy scalar
         value = value.item()
     if isinstance(value, bool) or value is None or isinstance(value, int | str):
@@ -106,7 +107,7 @@ def _balance(
     except ImportError:
         logger.warning("the balance indicator (gaitwatch.tracker.gait.balance) is not installed")
         return None
-    return _plain(assess_balance(recent, baseline).to_dict())
+    return to_plain(assess_balance(recent, baseline).to_dict())
 
 
 def _pct(value: float | None, base: float | None) -> float | None:
@@ -199,15 +200,13 @@ def _flags(
                 )
             )
     if balance is not None and balance.get("enough_data"):
-        level = str(balance.get("level") or "").lower()
-        if level not in CALM_LEVELS:
-            explanation = balance.get("explanation") or ""
+        level = str(balance.get("level") or "")
+        if level in FLAGGED_LEVELS:
             flags.append(
                 Flag(
                     code="balance",
-                    severity="alert" if level in {"high", "very_high", "severe"} else "warning",
-                    message=f"balance indicator: {level}"
-                    + (f" ({explanation})" if explanation else ""),
+                    severity=FLAGGED_LEVELS[level],  # type: ignore[arg-type]
+                    message=str(balance.get("explanation") or f"balance indicator {level}"),
                 )
             )
     if not enough_baseline:

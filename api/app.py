@@ -1,0 +1,104 @@
+"""The FastAPI application factory: ``create_app(*, database, token, health, tz=None,
+baseline_weeks=4, recent_days=7) -> FastAPI``.
+
+- ``database``: a `gaitwatch.storage.db.Database`; the API only reads it.
+- ``token``: the bearer token every ``/api/`` route requires (see `gaitwatch.api.token`).
+- ``health``: a callable returning the ``/health`` body (``status``, ``version``,
+  ``cameras: [{name, state, fps}]``, ``queue_depth``, ``workers``), supplied by the daemon.
+- ``tz``: the person's time zone for local days and output times (default: the machine's).
+
+Routes (INTERFACES.md section 6): ``/health``; under ``/api/v1``: ``/episodes``,
+``/episodes/{id}``, ``/summary``, ``/balance``, ``/reports/nightly``. Bad parameters get 422
+with one readable ``detail`` string (and pydantic's ``errors``); unknown ids 404.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from datetime import tzinfo
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any
+
+from fastapi import APIRouter, Depends, FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from gaitwatch.api.deps import ApiSettings, require_token
+from gaitwatch.api.routes import balance, episodes, reports, summary
+from gaitwatch.api.routes import health as health_routes
+from gaitwatch.api.schemas import ErrorOut
+from gaitwatch.storage.db import Database
+from gaitwatch.storage.summaries import local_timezone
+
+logger = logging.getLogger(__name__)
+
+API_PREFIX = "/api/v1"
+
+
+def _version() -> str:
+    try:
+        return version("gaitwatch")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+def _message(errors: list[dict[str, Any]]) -> str:
+    parts = []
+    for err in errors:
+        loc = [str(p) for p in err.get("loc", ())]
+        where = f"{loc[0]} parameter '{'.'.join(loc[1:])}'" if len(loc) > 1 else ".".join(loc)
+        text = str(err.get("msg", "invalid")).removeprefix("Value error, ")
+        if err.get("type") == "timezone_aware":
+            text += " (ISO 8601 with an offset, e.g. 2026-12-01T08:00:00+01:00; send '+' as %2B)"
+        parts.append(f"{where}: {text}")
+    return "; ".join(parts) or "invalid request"
+
+
+async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    errors = [{k: v for k, v in e.items() if k != "ctx" and k != "url"} for e in exc.errors()]
+    return JSONResponse(
+        status_code=422,
+        content=jsonable_encoder({"detail": _message(errors), "errors": errors}),
+    )
+
+
+def create_app(
+    *,
+    database: Database,
+    token: str,
+    health: Callable[[], dict[str, Any]],
+    tz: tzinfo | None = None,
+    baseline_weeks: int = 4,
+    recent_days: int = 7,
+) -> FastAPI:
+    """The REST API over ``database``, guarded by ``token``; see the module docstring."""
+    if len(token) < 16:
+        raise ValueError("the API token must have at least 16 characters; use load_or_create_token")
+    app = FastAPI(
+        title="gaitwatch",
+        version=_version(),
+        description="Gait parameters measured at home; JSON only, never an image.",
+    )
+    app.state.settings = ApiSettings(
+        database=database,
+        token=token,
+        tz=tz or local_timezone(),
+        baseline_weeks=baseline_weeks,
+        recent_days=recent_days,
+    )
+    app.state.health = health
+    app.add_exception_handler(RequestValidationError, _validation_error)
+
+    errors = {
+        401: {"model": ErrorOut, "description": "missing or wrong bearer token"},
+        422: {"model": ErrorOut, "description": "bad parameters"},
+    }
+    api = APIRouter(prefix=API_PREFIX, dependencies=[Depends(require_token)], responses=errors)
+    for module in (episodes, summary, balance, reports):
+        api.include_router(module.router)
+    app.include_router(health_routes.router)
+    app.include_router(api)
+    return app

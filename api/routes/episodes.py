@@ -1,0 +1,121 @@
+"""``GET /api/v1/episodes`` (cursor-paginated, newest first) and ``/api/v1/episodes/{id}``."""
+
+from __future__ import annotations
+
+import base64
+import binascii
+from datetime import datetime, tzinfo
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Path, Query, status
+from pydantic import AwareDatetime
+
+from gaitwatch.api.deps import SessionDep, SettingsDep
+from gaitwatch.api.schemas import EpisodeDetail, EpisodeOut, EpisodePage, StepOut, StrideOut
+from gaitwatch.storage import repository
+from gaitwatch.storage.models import STEP_FIELDS, STRIDE_FIELDS, Episode
+from gaitwatch.storage.types import format_utc, parse_utc
+
+router = APIRouter(prefix="/episodes", tags=["episodes"])
+
+MAX_LIMIT = 500
+MAX_ID = 2**63 - 1
+
+
+def encode_cursor(episode: Episode) -> str:
+    """An opaque cursor after ``episode`` (its start and id, base64url)."""
+    raw = f"{format_utc(episode.start_utc)}|{episode.id}".encode("ascii")
+    return base64.urlsafe_b64encode(raw).decode("ascii").rstrip("=")
+
+
+def decode_cursor(cursor: str) -> tuple[datetime, int]:
+    """The ``(start, id)`` a cursor stands for; ValueError when it is not one of ours."""
+    try:
+        raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode("ascii")
+        start_text, id_text = raw.split("|")
+        return parse_utc(start_text), int(id_text)
+    except (binascii.Error, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(str(exc)) from None
+
+
+def episode_out(episode: Episode, tz: tzinfo) -> dict:
+    return {
+        "id": episode.id,
+        "camera": episode.camera.name,
+        "start": episode.start_utc.astimezone(tz),
+        "end": episode.end_utc.astimezone(tz),
+        "status": episode.status,
+        "reason": episode.reason,
+        "quality": episode.quality,
+        "gait": episode.gait(),
+    }
+
+
+@router.get("", response_model=EpisodePage, summary="Episodes, newest first")
+def list_episodes(
+    session: SessionDep,
+    settings: SettingsDep,
+    since: Annotated[
+        AwareDatetime | None,
+        Query(description="only episodes starting at or after this (ISO 8601 with offset)"),
+    ] = None,
+    until: Annotated[
+        AwareDatetime | None,
+        Query(description="only episodes starting before this (ISO 8601 with offset)"),
+    ] = None,
+    limit: Annotated[int, Query(ge=1, le=MAX_LIMIT, description="page size")] = 50,
+    cursor: Annotated[
+        str | None, Query(max_length=200, description="next_cursor of the previous page")
+    ] = None,
+) -> dict:
+    if since is not None and until is not None and until < since:
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+            detail=f"until ({until.isoformat()}) is before since ({since.isoformat()})",
+        )
+    after = None
+    if cursor is not None:
+        try:
+            after = decode_cursor(cursor)
+        except ValueError:
+            raise HTTPException(
+                status.HTTP_422_UNPROCESSABLE_CONTENT,
+                detail="cursor is not valid: pass the next_cursor of a previous page unchanged",
+            ) from None
+    rows = repository.list_episodes(
+        session=session, since=since, until=until, limit=limit + 1, after=after
+    )
+    page, more = rows[:limit], len(rows) > limit
+    return {
+        "items": [episode_out(e, settings.tz) for e in page],
+        "next_cursor": encode_cursor(page[-1]) if more else None,
+    }
+
+
+@router.get(
+    "/{episode_id}",
+    response_model=EpisodeDetail,
+    summary="One episode with its per-step and per-stride rows",
+    responses={404: {"description": "no episode with this id"}},
+)
+def get_episode(
+    session: SessionDep,
+    settings: SettingsDep,
+    episode_id: Annotated[int, Path(ge=1, le=MAX_ID)],
+) -> dict:
+    episode = repository.get_episode(session=session, episode_id=episode_id)
+    if episode is None:
+        raise HTTPException(
+            status.HTTP_404_NOT_FOUND,
+            detail=f"no episode {episode_id}; list them with GET /api/v1/episodes",
+        )
+    return {
+        **episode_out(episode, settings.tz),
+        "steps": [StepOut(**{k: getattr(s, k) for k in STEP_FIELDS}) for s in episode.step_rows],
+        "strides": [
+            StrideOut(**{k: getattr(s, k) for k in STRIDE_FIELDS}) for s in episode.stride_rows
+        ],
+    }
+
+
+__all__ = ["router", "EpisodeOut"]

@@ -1,0 +1,32 @@
+"""``GET /health``: open (no token), and holding no gait data."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse
+
+from gaitwatch.api.schemas import Health
+
+logger = logging.getLogger(__name__)
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/health", response_model=Health, summary="Daemon liveness (no token needed)")
+def get_health(request: Request) -> Any:
+    try:
+        body = Health.model_validate(request.app.state.health())
+    except Exception:
+        logger.exception("the health callback failed")
+        body = Health(
+            status="degraded",
+            version=request.app.version,
+            cameras=[],
+            queue_depth=0,
+            workers=0,
+        )
+        return JSONResponse(status_code=503, content=body.model_dump(mode="json"))
+    return body

@@ -1,0 +1,46 @@
+"""``GET /api/v1/reports/nightly?date=YYYY-MM-DD``: a stored nightly report (latest without
+``date``). The API only reads: reports are computed by the daemon each night."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Query, status
+
+from gaitwatch.api.deps import SessionDep
+from gaitwatch.api.schemas import NightlyReport
+from gaitwatch.storage import repository
+
+router = APIRouter(prefix="/reports", tags=["reports"])
+
+
+@router.get(
+    "/nightly",
+    response_model=NightlyReport,
+    summary="The nightly risk report of a day",
+    responses={404: {"description": "no report for that day"}},
+)
+def get_nightly(
+    session: SessionDep,
+    date: Annotated[
+        dt.date | None, Query(description="local day YYYY-MM-DD; default the latest report")
+    ] = None,
+) -> NightlyReport:
+    if date is None:
+        row = repository.latest_nightly_report(session=session)
+        if row is None:
+            raise HTTPException(
+                status.HTTP_404_NOT_FOUND,
+                detail="no nightly report yet: the daemon computes one each night at "
+                "[reports] nightly_at",
+            )
+    else:
+        row = repository.get_nightly_report(session=session, day=date)
+        if row is None:
+            raise HTTPException(
+                status.HTTP_404_NOT_FOUND,
+                detail=f"no nightly report for {date.isoformat()}; reports exist for days "
+                "the daemon has seen, up to yesterday",
+            )
+    return NightlyReport.model_validate_json(row.report_json)

@@ -1,0 +1,28 @@
+"""``GET /api/v1/summary?days=N``: daily medians and their trends per week."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated
+
+from fastapi import APIRouter, Query
+
+from gaitwatch.api.deps import SessionDep, SettingsDep
+from gaitwatch.api.schemas import Summary
+from gaitwatch.storage.summaries import summary
+
+router = APIRouter(tags=["summary"])
+
+MAX_DAYS = 366
+
+
+@router.get("/summary", response_model=Summary, summary="Daily medians and trends")
+def get_summary(
+    session: SessionDep,
+    settings: SettingsDep,
+    days: Annotated[
+        int, Query(ge=1, le=MAX_DAYS, description="how many local days, today included")
+    ] = 7,
+) -> dict:
+    now = datetime.now(settings.tz)
+    return {**summary(session=session, days=days, tz=settings.tz, today=now.date()), "as_of": now}
