@@ -1,0 +1,247 @@
+"""From 3D joint trajectories to the gait parameters of one episode.
+
+The pipeline of `analyze_gait`, in order:
+
+1. **legs re-labelled by continuity** (`legs.fix_leg_swaps`), on the raw
+   points, so a tracker's left/right swap cannot make phantom steps;
+2. **gaps** up to `MAX_GAP_S` interpolated, longer ones left NaN; a
+   zero-phase Gaussian low-pass (`SMOOTH_SIGMA_S`, about 5 Hz) on every point;
+3. **treadmill** recognised (pelvis still, feet sweeping) unless told;
+4. **straight bouts** (`bouts.find_bouts`): turning and standing frames are
+   not measured;
+5. **events** per bout by Zeni's coordinate method refined by heel velocity
+   (`events.detect_events`);
+6. **steps, strides and the episode parameters** (`parameters`).
+
+The heel stands in for heel strikes and the toe for toe-offs; where a
+source has no heel or toe (BVH skeletons), the ankle stands in.
+
+Recommended use::
+
+    from gaitwatch.tracker.gait import analyze_gait
+    result = analyze_gait(points, fps=20.0, weights=frame_weights)
+    result.parameters["cadence_spm"]; result.to_dict()   # JSON-ready
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.gait.bouts import Bout, find_bouts, horizontal_velocity, is_treadmill
+from gaitwatch.tracker.gait.events import Event, detect_events
+from gaitwatch.tracker.gait.legs import fix_leg_swaps
+from gaitwatch.tracker.gait.parameters import PARAMETER_KEYS, build_rows, episode_parameters
+from gaitwatch.tracker.gait.signal import fill_gaps, smooth
+
+logger = logging.getLogger(__name__)
+
+Array = NDArray[np.float64]
+
+MAX_GAP_S = 0.25
+SMOOTH_SIGMA_S = 0.026
+#: Strides that make the stride term of `quality` equal 1.
+QUALITY_FULL_STRIDES = 4
+
+_USED = ("sacrum", "l_hip", "r_hip", "l_knee", "r_knee", "l_ankle", "r_ankle",
+         "l_heel", "r_heel", "l_toe", "r_toe")  # fmt: skip
+
+
+@dataclass
+class GaitAnalysis:
+    """Result of `analyze_gait`.
+
+    Attributes
+    ----------
+    parameters : dict
+        Exactly the keys of spec section 5 (`PARAMETER_KEYS`); None where not measurable.
+    steps, strides : list of dict
+        One row each (times in s, foot, lengths and widths in m, phases in %).
+    events : list of dict
+        Heel strikes and toe-offs: ``t``, ``frame``, ``foot``, ``type``, ``bout``.
+    bouts : list of dict
+        The straight walking bouts measured.
+    treadmill : bool
+    swapped_frames : int
+        Frames whose leg labels were exchanged by continuity.
+    notes : list of str
+        What could not be measured and why.
+    """
+
+    parameters: dict[str, float | int | None]
+    steps: list[dict[str, Any]] = field(default_factory=list)
+    strides: list[dict[str, Any]] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    bouts: list[dict[str, Any]] = field(default_factory=list)
+    treadmill: bool = False
+    swapped_frames: int = 0
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict of everything."""
+        return {
+            "parameters": dict(self.parameters),
+            "steps": [dict(s) for s in self.steps],
+            "strides": [dict(s) for s in self.strides],
+            "events": [dict(e) for e in self.events],
+            "bouts": [dict(b) for b in self.bouts],
+            "treadmill": self.treadmill,
+            "swapped_frames": self.swapped_frames,
+            "notes": list(self.notes),
+        }
+
+
+def _prepare(points: Mapping[str, Array], T: int) -> dict[str, Array]:
+    out: dict[str, Array] = {}
+    for name in _USED:
+        v = points.get(name)
+        if v is None:
+            out[name] = np.full((T, 3), np.nan)
+            continue
+        a = np.asarray(v, dtype=float)
+        if a.shape != (T, 3):
+            raise ValueError(f"points[{name!r}] has shape {a.shape}; every point must be (T, 3)")
+        out[name] = a.copy()
+    mid = 0.5 * (out["l_hip"] + out["r_hip"])
+    bad = ~np.isfinite(out["sacrum"]).all(axis=1)
+    out["sacrum"][bad] = mid[bad]
+    for side in ("l", "r"):  # the ankle stands in for a missing heel or toe
+        for part in ("heel", "toe"):
+            miss = ~np.isfinite(out[f"{side}_{part}"]).all(axis=1)
+            out[f"{side}_{part}"][miss] = out[f"{side}_ankle"][miss]
+    return out
+
+
+def analyze_gait(
+    points: Mapping[str, Array],
+    fps: float,
+    *,
+    weights: Array | None = None,
+    belt_speed_mps: float | None = None,
+    treadmill: bool | None = None,
+    refine_events: bool = True,
+) -> GaitAnalysis:
+    """Gait events, steps, strides and the section-5 parameters of one episode.
+
+    Parameters
+    ----------
+    points : mapping name -> (T, 3) ndarray
+        World trajectories (m, z up) keyed by `gaitwatch.tracker.joints`
+        names; NaN rows where not tracked. Needs ``sacrum`` (or both hips) and
+        the ankles; heels and toes are used when present.
+    fps : float
+        Frame rate (Hz).
+    weights : (T,) ndarray, optional
+        Per-frame tracker likelihoods in 0..1, for `quality`.
+    belt_speed_mps : float, optional
+        Treadmill belt speed; without it a treadmill trial has no speed,
+        lengths or distance.
+    treadmill : bool, optional
+        Force the treadmill decision (default: detected from the pelvis).
+    refine_events : bool
+        Refine Zeni's heel strikes by heel velocity (`events`).
+
+    Returns
+    -------
+    GaitAnalysis
+
+    Raises
+    ------
+    ValueError
+        ``fps`` not positive, or arrays of different shapes.
+    """
+    if not np.isfinite(fps) or fps <= 0:
+        raise ValueError(f"fps must be a positive number of frames per second, got {fps!r}")
+    if not points:
+        raise ValueError("points is empty: give (T, 3) trajectories keyed by joint names")
+    T = int(np.asarray(next(iter(points.values()))).shape[0])
+    notes: list[str] = []
+    raw = _prepare(points, T)
+    fixed, swapped = fix_leg_swaps(raw)
+    max_gap = int(round(MAX_GAP_S * fps))
+    P = {k: smooth(fill_gaps(v, max_gap), SMOOTH_SIGMA_S * fps) for k, v in fixed.items()}
+    sac = P["sacrum"]
+    heel = {"left": P["l_heel"], "right": P["r_heel"]}
+    toe = {"left": P["l_toe"], "right": P["r_toe"]}
+    if treadmill is None:
+        treadmill = is_treadmill(sac, [heel["left"], heel["right"]], fps)
+    foot_axis = np.concatenate([(toe[f] - heel[f])[:, :2] for f in heel], axis=0)
+    bouts: list[Bout]
+    bouts, turning = find_bouts(sac, fps, treadmill=treadmill, foot_axis=foot_axis)
+    events: list[Event] = detect_events(heel, toe, sac, bouts, fps, refine=refine_events)
+    legs = {
+        foot: {j: P[f"{foot[0]}_{j}"] for j in ("hip", "knee", "ankle")} for foot in heel
+    }  # fmt: skip
+    steps, strides = build_rows(
+        events, bouts, heel, sac, legs, fps, treadmill=treadmill, belt_speed_mps=belt_speed_mps
+    )
+    valid = np.flatnonzero(np.isfinite(sac).all(axis=1))
+    duration = float((valid[-1] - valid[0] + 1) / fps) if valid.size else None
+    if treadmill:
+        distance = (
+            None if belt_speed_mps is None
+            else belt_speed_mps * sum(b.stop - b.start for b in bouts) / fps
+        )  # fmt: skip
+        if belt_speed_mps is None:
+            notes.append(
+                "treadmill: the pelvis does not advance, so speed, step and stride length and "
+                "distance are not measurable; pass belt_speed_mps"
+            )
+    else:
+        v = horizontal_velocity(sac, fps)
+        distance = float(np.nansum(np.linalg.norm(v, axis=1)) / fps) if valid.size else None
+    if turning.any():
+        notes.append(f"{turning.sum() / fps:.1f} s of turning left out of the measurements")
+    quality = _quality(fixed, weights, swapped, valid, len(strides), len(steps))
+    params = episode_parameters(
+        steps, strides, duration_s=duration, distance_m=distance, quality=quality
+    )
+    if params["steps"] == 0:
+        notes.append("no complete step found in a straight walking bout")
+    assert tuple(params) == PARAMETER_KEYS
+    return GaitAnalysis(
+        parameters=params,
+        steps=steps,
+        strides=strides,
+        events=[e.to_dict() for e in events],
+        bouts=[b.to_dict(fps) for b in bouts],
+        treadmill=bool(treadmill),
+        swapped_frames=int(swapped.sum()),
+        notes=notes,
+    )
+
+
+def _quality(
+    P: Mapping[str, Array],
+    weights: Array | None,
+    swapped: NDArray[np.bool_],
+    valid: NDArray[np.intp],
+    n_strides: int,
+    n_steps: int,
+) -> float:
+    """0..1 trust in the track: tracked x likelihood x strides seen x (1 - swapped).
+
+    - tracked: fraction of the episode's frames with every lower-body point;
+    - likelihood: median of the per-frame weights (clipped to 0..1), 1 if none given;
+    - strides seen: ``min(1, (strides + steps / 4) / QUALITY_FULL_STRIDES)``;
+    - swapped: fraction of frames whose leg labels had to be exchanged.
+    """
+    if valid.size == 0:
+        return 0.0
+    span = slice(int(valid[0]), int(valid[-1]) + 1)
+    lower = ("l_hip", "r_hip", "l_knee", "r_knee", "l_ankle", "r_ankle")
+    ok = np.all([np.isfinite(P[k][span]).all(axis=1) for k in lower], axis=0)
+    tracked = float(ok.mean())
+    lik = 1.0
+    if weights is not None:
+        w = np.asarray(weights, dtype=float)[span]
+        w = w[np.isfinite(w)]
+        lik = float(np.clip(np.median(w), 0.0, 1.0)) if w.size else 0.0
+    seen = min(1.0, (n_strides + 0.25 * n_steps) / QUALITY_FULL_STRIDES)
+    sw = float(swapped[span].mean())
+    return round(tracked * lik * seen * (1.0 - sw), 3)

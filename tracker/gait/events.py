@@ -1,0 +1,201 @@
+"""Heel strikes and toe-offs: Zeni's coordinate method, refined by foot velocity.
+
+Zeni JA, Richards JG, Higginson JS. Two simple methods for determining gait
+events during treadmill and overground walking using kinematic data. Gait
+Posture 2008;27(4):710-714. Along the walking direction ``f`` and relative to
+the sacrum,
+
+    heel strike = local maximum of (heel - sacrum) . f    (foot furthest ahead)
+    toe off     = local minimum of (toe  - sacrum) . f    (foot furthest behind)
+
+which works on a treadmill and overground alike, and needs no floor height
+(a tracker's feet are rarely exactly on the floor). The extrema are located
+to a fraction of a frame by a parabola through three samples.
+
+Refinement by foot velocity (`refine`): the heel is furthest ahead of the
+sacrum while it still moves forward faster than the pelvis; contact follows
+when it has nearly stopped. So the heel strike moves forward to the first
+instant after the Zeni maximum at which the heel's speed along ``f``,
+relative to its own stance speed (0 overground, minus the belt on a
+treadmill), falls below `REFINE_FRACTION` of that swing's peak (bounded by
+`REFINE_MAX_S`). Toe-offs keep Zeni's estimate: the same refinement made
+them 35-50 ms early against the force plates, Zeni alone is within 10 ms.
+
+Measured against force plates (``read_force_plate_events``, Fz > 20 N) on
+the two OpenSim trials of ``../shared/data/mocap``: Zeni alone puts heel
+strikes 15-21 ms early on average, refined -3 ms (worst -26 ms, an event
+at the end of the record); toe-offs +8 ms (treadmill) and -4 ms
+(overground). `REFINE_FRACTION` was chosen on those two trials (0.1 was
++13-21 ms late, 0.3 was 15-17 ms early), so it is tuned, not validated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.gait.bouts import Bout
+from gaitwatch.tracker.gait.signal import derivative, local_maxima, parabolic_offset
+
+Array = NDArray[np.float64]
+
+#: Shortest time between two heel strikes of the same foot (cadence <= 150 steps/min).
+MIN_STRIDE_S = 0.8
+#: An extremum must stand out by this fraction of the signal's 5-95 % range (and >= 2 cm).
+PROMINENCE_FRACTION = 0.25
+REFINE_FRACTION = 0.2
+REFINE_MAX_S = 0.12
+
+HEEL_STRIKE = "heel_strike"
+TOE_OFF = "toe_off"
+
+
+@dataclass(frozen=True)
+class Event:
+    """One gait event: fractional frame ``frame`` (episode frames), time ``t`` = frame / fps."""
+
+    t: float
+    frame: float
+    foot: str  # "left" | "right"
+    kind: str  # HEEL_STRIKE | TOE_OFF
+    bout: int
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready row."""
+        return {
+            "t": round(self.t, 4),
+            "frame": round(self.frame, 2),
+            "foot": self.foot,
+            "type": self.kind,
+            "bout": self.bout,
+        }
+
+
+def _extrema(sig: Array, fps: float) -> tuple[NDArray[np.intp], Array]:
+    fin = sig[np.isfinite(sig)]
+    if fin.size < 5:
+        return np.zeros(0, dtype=np.intp), np.zeros(0)
+    rng = float(np.percentile(fin, 95) - np.percentile(fin, 5))
+    prom = max(0.02, PROMINENCE_FRACTION * rng)
+    dist = max(2, int(round(0.5 * MIN_STRIDE_S * fps)))
+    idx = local_maxima(sig, dist, prom)
+    idx = idx[(idx > 0) & (idx < len(sig) - 1)]
+    return idx, idx + parabolic_offset(sig, idx)
+
+
+def _crossing(v: Array, start: float, direction: int, level: float, max_n: int) -> float | None:
+    """First fractional index from ``start`` (step ``direction``) where ``v <= level``."""
+    i = int(np.floor(start)) if direction > 0 else int(np.ceil(start))
+    prev_i, prev = None, None
+    for _ in range(max_n + 1):
+        if i < 0 or i >= len(v) or not np.isfinite(v[i]):
+            return None
+        if v[i] <= level:
+            if prev is None or prev_i is None:
+                return float(i)
+            frac = (prev - level) / (prev - v[i]) if prev != v[i] else 0.0
+            return float(prev_i + direction * frac)
+        prev_i, prev = i, float(v[i])
+        i += direction
+    return None
+
+
+def foot_events(
+    heel_rel: Array, toe_rel: Array, heel_v: Array, toe_v: Array, fps: float, *, refine: bool = True
+) -> tuple[Array, Array]:
+    """Heel-strike and toe-off fractional frames of one foot in one bout.
+
+    Parameters
+    ----------
+    heel_rel, toe_rel : (n,) ndarray
+        ``(heel - sacrum) . f`` and ``(toe - sacrum) . f`` in metres (smoothed).
+    heel_v, toe_v : (n,) ndarray
+        Lab-frame heel and toe velocity along ``f`` (m/s), for the refinement.
+    fps : float
+    refine : bool
+
+    Returns
+    -------
+    hs, to : (k,) ndarray
+        Fractional frame indices within the bout, each sorted, alternating
+        (two heel strikes without a toe-off between keep the larger maximum).
+    """
+    hs_i, hs = _extrema(heel_rel, fps)
+    to_i, to = _extrema(-toe_rel, fps)
+    hs, to = _alternate(hs, heel_rel[hs_i] if hs_i.size else np.zeros(0), to, -toe_rel[to_i])
+    if refine and hs.size + to.size:
+        max_n = max(1, int(round(REFINE_MAX_S * fps)))
+        hs = np.array([_refine(heel_v, h, +1, max_n, fps) for h in hs])
+    return hs, to
+
+
+def _refine(v: Array, at: float, direction: int, max_n: int, fps: float) -> float:
+    """Move an event to where the foot's speed (relative to its stance speed) gets small."""
+    half = max(2, int(round(0.6 * MIN_STRIDE_S * fps)))
+    w = v[max(0, int(at) - half) : int(at) + half + 1]
+    w = w[np.isfinite(w)]
+    if w.size < 5:
+        return at
+    stance = float(np.percentile(w, 10))  # the foot at rest (or carried by the belt)
+    peak = float(np.max(w)) - stance
+    if peak <= 0.2:  # m/s: no clear swing, nothing to refine against
+        return at
+    c = _crossing(v - stance, at, direction, REFINE_FRACTION * peak, max_n)
+    return at if c is None else c
+
+
+def _alternate(hs: Array, hv: Array, to: Array, tv: Array) -> tuple[Array, Array]:
+    """Keep heel strikes and toe-offs alternating: of two in a row, the stronger extremum wins."""
+    ev = [(float(t), 0, float(v)) for t, v in zip(hs, hv, strict=True)]
+    ev += [(float(t), 1, float(v)) for t, v in zip(to, tv, strict=True)]
+    ev.sort()
+    out: list[tuple[float, int, float]] = []
+    for e in ev:
+        if out and out[-1][1] == e[1]:
+            if e[2] > out[-1][2]:
+                out[-1] = e
+        else:
+            out.append(e)
+    return (
+        np.array([e[0] for e in out if e[1] == 0]),
+        np.array([e[0] for e in out if e[1] == 1]),
+    )
+
+
+def detect_events(
+    heel: dict[str, Array],
+    toe: dict[str, Array],
+    sacrum: Array,
+    bouts: list[Bout],
+    fps: float,
+    *,
+    refine: bool = True,
+) -> list[Event]:
+    """Gait events of both feet in every bout, in time order.
+
+    Parameters
+    ----------
+    heel, toe : dict "left"/"right" -> (T, 3) ndarray
+        Smoothed foot trajectories (the ankle may stand in for a missing heel or toe).
+    sacrum : (T, 3) ndarray
+    bouts : list of Bout
+    fps : float
+    """
+    events: list[Event] = []
+    for b_i, b in enumerate(bouts):
+        sl = slice(b.start, b.stop)
+        f = b.forward
+        for foot in ("left", "right"):
+            hr = (heel[foot][sl] - sacrum[sl]) @ f
+            tr = (toe[foot][sl] - sacrum[sl]) @ f
+            hv = derivative(heel[foot][sl], fps) @ f
+            tv = derivative(toe[foot][sl], fps) @ f
+            hs, to = foot_events(hr, tr, hv, tv, fps, refine=refine)
+            for kind, frames in ((HEEL_STRIKE, hs), (TOE_OFF, to)):
+                for fr in frames:
+                    g = b.start + float(fr)
+                    events.append(Event(g / fps, g, foot, kind, b_i))
+    events.sort(key=lambda e: e.frame)
+    return events
