@@ -67,6 +67,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS
+from gaitwatch.tracker.kinematics import POINT_INDEX, forward_kinematics, lengths_vector
 
 DOF_NAMES: tuple[str, ...] = (
     "root_x",
@@ -282,6 +283,11 @@ class BodyModel:
     shape: BodyShape = field(init=False)
     lower: NDArray[np.float64] = field(init=False)
     upper: NDArray[np.float64] = field(init=False)
+    _lengths: NDArray[np.float64] = field(init=False, repr=False)
+    _cap_a: NDArray[np.intp] = field(init=False, repr=False)
+    _cap_b: NDArray[np.intp] = field(init=False, repr=False)
+    _r_a: NDArray[np.float64] = field(init=False, repr=False)
+    _r_b: NDArray[np.float64] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.height_m <= 2.5:
@@ -291,6 +297,11 @@ class BodyModel:
         hi = np.array([_RANGES_DEG[n][1] for n in DOF_NAMES], dtype=np.float64)
         lo[2], hi[2] = 0.40 * self.height_m, 0.62 * self.height_m
         self.lower, self.upper = lo, hi
+        self._lengths = lengths_vector(self.shape)
+        self._cap_a = np.array([POINT_INDEX[c[1]] for c in _CAPSULES])
+        self._cap_b = np.array([POINT_INDEX[c[2]] for c in _CAPSULES])
+        self._r_a = np.array([getattr(self.shape, c[3])[0] for c in _CAPSULES])
+        self._r_b = np.array([getattr(self.shape, c[3])[1] for c in _CAPSULES])
 
     # ------------------------------------------------------------------ state
     def neutral(
@@ -319,15 +330,25 @@ class BodyModel:
         fixes the depth ambiguity of a single view (a model cannot float
         nearer the camera). Results are clamped to the root_z range.
         """
-        Q = np.array(Q, dtype=np.float64, copy=True)
-        f = self._frames(Q)
-        low = np.min(np.stack([f[k][:, 2] for k in ("l_heel", "r_heel", "l_toe", "r_toe")]), axis=0)
+        Q = np.array(np.atleast_2d(Q), dtype=np.float64, copy=True)
+        P = self.extended_points(Q)
+        feet = [POINT_INDEX[k] for k in ("l_heel", "r_heel", "l_toe", "r_toe")]
+        low = P[:, feet, 2].min(axis=1)
         Q[:, 2] = np.clip(Q[:, 2] - low, self.lower[2], self.upper[2])
         return Q
 
+    def extended_points(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """All points (N, 25, 3) in `EXTENDED_POINTS` order, by the compiled kinematics."""
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=np.float64)
+        return forward_kinematics(Q, self._lengths)
+
     # --------------------------------------------------------------- kinematics
-    def _frames(self, Q: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
-        """All 19 points plus the extra flesh points, each (N, 3)."""
+    def reference_frames(self, Q: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+        """All 19 points plus the extra flesh points, each (N, 3), in plain numpy.
+
+        The readable statement of the kinematics; `extended_points` computes
+        the same with numba and is what the tracker uses.
+        """
         Q = np.atleast_2d(np.asarray(Q, dtype=np.float64))
         s = self.shape
         d = {n: Q[:, i] for i, n in enumerate(DOF_NAMES)}
@@ -399,8 +420,7 @@ class BodyModel:
 
     def points(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
         """The 19 model points of configurations (N, 31) -> (N, 19, 3), in `JOINTS` order."""
-        f = self._frames(Q)
-        return np.stack([f[n] for n in JOINTS], axis=1)
+        return self.extended_points(Q)[:, : len(JOINTS)]
 
     def capsules(
         self, Q: NDArray[np.float64]
@@ -414,12 +434,8 @@ class BodyModel:
         rA, rB : (C,) ndarray
             Their radii in metres at A and at B.
         """
-        f = self._frames(Q)
-        A = np.stack([f[c[1]] for c in _CAPSULES], axis=1)
-        B = np.stack([f[c[2]] for c in _CAPSULES], axis=1)
-        rA = np.array([getattr(self.shape, c[3])[0] for c in _CAPSULES])
-        rB = np.array([getattr(self.shape, c[3])[1] for c in _CAPSULES])
-        return A, B, rA, rB
+        P = self.extended_points(Q)
+        return P[:, self._cap_a], P[:, self._cap_b], self._r_a, self._r_b
 
     def dof_table(self) -> list[dict[str, object]]:
         """Each DOF with its index, name, range and chain, for documentation and the CLI."""

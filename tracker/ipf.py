@@ -154,7 +154,10 @@ def select_distinct(
     """
     order = np.argsort(-W, kind="stable")
     Qs, Ws = Q[order], W[order]
-    _, first = np.unique(np.round(Qs, 9), axis=0, return_index=True)
+    # one key per row: the bytes of the rounded configuration (exact, and much
+    # faster than np.unique over rows)
+    keys = np.ascontiguousarray(np.round(Qs, 9) + 0.0).view(np.dtype((np.void, Qs.shape[1] * 8)))
+    _, first = np.unique(keys.ravel(), return_index=True)
     keep = np.sort(first)[:M]
     if keep.size < M:
         keep = np.resize(keep, M)

@@ -1,0 +1,85 @@
+"""`gaitwatch analyze`: offline tracking and gait measurement of recorded videos."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+HELP = "segment, track (IPF) and measure synchronised videos; write JSON and/or .trc"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "videos",
+        nargs="+",
+        type=Path,
+        metavar="VIDEO",
+        help="one video per camera, in calibration order",
+    )
+    p.add_argument("--calib", type=Path, required=True, help="calibration TOML (spec section 2)")
+    p.add_argument("--height", type=float, required=True, help="the person's height in metres")
+    p.add_argument("--json", type=Path, help="write the result JSON here")
+    p.add_argument("--trc", type=Path, help="write the tracked points as an OpenSim .trc here")
+    p.add_argument("--fps", type=float, help="frame rate, when the video does not state it")
+    p.add_argument(
+        "--background",
+        type=Path,
+        action="append",
+        help="an empty-room image per camera (repeat, in calibration order)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed of the particle filter")
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+    from tqdm import tqdm
+
+    from gaitwatch.daemon.offline import (
+        AnalyzeError,
+        analyze_videos,
+        check_height,
+        load_calibration_file,
+        result_trajectories,
+    )
+    from gaitwatch.daemon.points_export import write_json, write_trc
+
+    bar = None
+    try:
+        check_height(args.height)
+        cameras = load_calibration_file(args.calib)
+        bar = tqdm(total=0, unit="frame", disable=not sys.stderr.isatty(), desc="tracking")
+
+        def progress(done: int, total: int) -> None:
+            if total and bar.total != total:
+                bar.total = total
+            bar.update(done - bar.n)
+
+        result = analyze_videos(
+            args.videos,
+            cameras,
+            args.height,
+            fps=args.fps,
+            backgrounds=args.background,
+            progress=progress,
+            rng=np.random.default_rng(args.seed),
+        )
+    except AnalyzeError as exc:
+        print(f"gaitwatch analyze: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.json:
+        write_json(args.json, result)
+    if args.trc:
+        pts, idx = result_trajectories(result)
+        write_trc(args.trc, pts, idx, result["fps"])
+    summary = {
+        "frames_read": result["frames_read"],
+        "frames_tracked": len(result["frames"]),
+        "episodes": result["episodes"],
+    }
+    print(json.dumps(summary, indent=1, default=lambda v: None))
+    return 0

@@ -1,0 +1,250 @@
+"""Offline analysis of recorded videos: segment, track (IPF) and measure, for `gaitwatch analyze`.
+
+Frames are decoded one at a time from every camera's video and dropped as
+soon as their silhouette is taken: nothing but points and numbers outlives a
+frame, and nothing of a frame is written anywhere.
+"""
+
+from __future__ import annotations
+
+import logging
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.camera import CalibrationError, Camera, parse_calibration
+from gaitwatch.tracker.joints import JOINTS
+from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
+from gaitwatch.tracker.silhouette import SilhouetteExtractor
+
+logger = logging.getLogger(__name__)
+
+MIN_HEIGHT_M, MAX_HEIGHT_M = 0.5, 2.5
+
+
+class AnalyzeError(Exception):
+    """Bad input to the offline analysis; the message says what and how to fix it."""
+
+
+def load_calibration_file(path: Path) -> list[Camera]:
+    """Cameras of a calibration TOML file, with errors naming the file, table and key."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise AnalyzeError(f"calibration {path}: cannot read it ({exc.strerror})") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise AnalyzeError(f"calibration {path}: not valid TOML ({exc})") from None
+    try:
+        return parse_calibration(doc)
+    except CalibrationError as exc:
+        raise AnalyzeError(f"calibration {path}: {exc}") from None
+
+
+def check_height(height_m: float) -> float:
+    """The person's height, refused outside 0.5-2.5 m."""
+    if not (MIN_HEIGHT_M <= height_m <= MAX_HEIGHT_M):
+        raise AnalyzeError(
+            f"--height {height_m:g}: expected the person's height in metres, "
+            f"between {MIN_HEIGHT_M} and {MAX_HEIGHT_M}"
+        )
+    return float(height_m)
+
+
+def open_videos(
+    videos: Sequence[Path], cameras: list[Camera]
+) -> tuple[list[cv2.VideoCapture], float, int]:
+    """Open every video; returns the captures, the frame rate and the frame count (shortest)."""
+    if len(videos) != len(cameras):
+        raise AnalyzeError(
+            f"{len(videos)} video(s) given but the calibration has {len(cameras)} camera(s) "
+            f"({', '.join(c.table for c in cameras)}): give one video per camera, in calibration "
+            "order"
+        )
+    caps, rates, counts = [], [], []
+    for path, cam in zip(videos, cameras, strict=True):
+        if not Path(path).is_file():
+            raise AnalyzeError(f"video {path}: no such file")
+        cap = cv2.VideoCapture(str(path))
+        if not cap.isOpened():
+            raise AnalyzeError(
+                f"video {path}: OpenCV cannot open it (not a video, or an unknown codec)"
+            )
+        w, h = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        if (w, h) != tuple(cam.size):
+            raise AnalyzeError(
+                f"video {path} is {w}x{h} but calibration table [{cam.table}] says "
+                f"{cam.size[0]}x{cam.size[1]}: calibrate at the video's resolution"
+            )
+        caps.append(cap)
+        rates.append(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        counts.append(int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0))
+    return caps, float(rates[0]), min(counts)
+
+
+def load_background(path: Path, camera: Camera) -> NDArray[np.uint8]:
+    """A background image for one camera, checked against its size."""
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise AnalyzeError(f"background {path}: cannot read it as an image")
+    if img.shape[1::-1] != tuple(camera.size):
+        raise AnalyzeError(
+            f"background {path} is {img.shape[1]}x{img.shape[0]}, camera [{camera.table}] is "
+            f"{camera.size[0]}x{camera.size[1]}"
+        )
+    return img
+
+
+@dataclass
+class TrackedFrame:
+    """One tracked frame of the analysis."""
+
+    index: int
+    estimate: FrameEstimate
+
+
+def find_runs(indices: Sequence[int], max_gap: int, min_length: int) -> list[tuple[int, int]]:
+    """Runs of frame indices (first, last) whose gaps are at most ``max_gap`` frames."""
+    runs: list[tuple[int, int]] = []
+    for i in indices:
+        if runs and i - runs[-1][1] <= max_gap + 1:
+            runs[-1] = (runs[-1][0], i)
+        else:
+            runs.append((i, i))
+    return [r for r in runs if r[1] - r[0] + 1 >= min_length]
+
+
+def episode_points(
+    tracked: Sequence[TrackedFrame], first: int, last: int
+) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64]]:
+    """Trajectories (T, 3) of frames first..last, NaN where untracked, and per-frame weights."""
+    T = last - first + 1
+    pts = {n: np.full((T, 3), np.nan) for n in JOINTS}
+    w = np.full(T, np.nan)
+    for tf in tracked:
+        if first <= tf.index <= last:
+            k = tf.index - first
+            for n in JOINTS:
+                pts[n][k] = tf.estimate.points[n]
+            w[k] = tf.estimate.overlap
+    return pts, w
+
+
+def analyze_videos(
+    videos: Sequence[Path],
+    cameras: list[Camera],
+    height_m: float,
+    *,
+    fps: float | None = None,
+    backgrounds: Sequence[Path] | None = None,
+    tracker_config: TrackerConfig | None = None,
+    rng: np.random.Generator | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Segment, track and measure synchronised videos; returns the spec's analyze JSON object."""
+    height_m = check_height(height_m)
+    caps, video_fps, n_frames = open_videos(videos, cameras)
+    rate = float(fps) if fps else video_fps
+    if not rate or rate <= 0:
+        raise AnalyzeError("the video does not state its frame rate: give it with --fps")
+    if backgrounds and len(backgrounds) != len(cameras):
+        raise AnalyzeError(f"{len(backgrounds)} --background image(s) for {len(cameras)} camera(s)")
+    extractors = [
+        SilhouetteExtractor(background=load_background(bg, cam) if backgrounds else None)
+        for bg, cam in zip(backgrounds or [None] * len(cameras), cameras, strict=True)
+    ]
+    tracker = SequenceTracker(cameras, height_m, tracker_config, rng)
+    tracked: list[TrackedFrame] = []
+    index = 0
+    corrupt = 0
+    try:
+        while True:
+            frames = []
+            for cap in caps:
+                ok, frame = cap.read()
+                frames.append(frame if ok else None)
+            if any(f is None for f in frames):
+                break
+            try:
+                masks = [ext.apply(f) for ext, f in zip(extractors, frames, strict=True)]
+            except cv2.error:
+                corrupt += 1
+                logger.warning("frame %d: could not be segmented; skipped", index)
+                masks = None
+            del frames  # the pixels go no further than here
+            est = tracker.step(masks) if masks is not None else None
+            if est is not None:
+                tracked.append(TrackedFrame(index, est))
+            index += 1
+            if progress is not None:
+                progress(index, n_frames)
+    finally:
+        for cap in caps:
+            cap.release()
+    if index == 0:
+        raise AnalyzeError(f"video {videos[0]}: no frame could be decoded")
+    if not tracked:
+        raise AnalyzeError(
+            f"no person found in {', '.join(str(v) for v in videos)}: nobody moved in front of a "
+            "learnt background (give --background IMAGE if the person is there from the first "
+            "frame)"
+        )
+    return build_result(tracked, cameras, height_m, rate, frames_read=index, corrupt=corrupt)
+
+
+def build_result(
+    tracked: Sequence[TrackedFrame],
+    cameras: list[Camera],
+    height_m: float,
+    fps: float,
+    *,
+    frames_read: int,
+    corrupt: int = 0,
+) -> dict[str, Any]:
+    """The analyze JSON: frames with points and DOFs, and one gait object per walking run."""
+    from gaitwatch.tracker.gait import analyze_gait
+
+    frames = [
+        {
+            "index": tf.index,
+            "t": round(tf.index / fps, 6),
+            "weight": round(tf.estimate.overlap, 4),
+            "points": {n: [round(float(v), 5) for v in tf.estimate.points[n]] for n in JOINTS},
+            "dof": [round(float(v), 4) for v in tf.estimate.dof],
+        }
+        for tf in tracked
+    ]
+    episodes = []
+    runs = find_runs([tf.index for tf in tracked], max_gap=int(0.5 * fps), min_length=int(fps))
+    for first, last in runs:
+        pts, w = episode_points(tracked, first, last)
+        gait = analyze_gait(pts, fps, weights=w)
+        episodes.append({"start_frame": first, "end_frame": last, "gait": gait.parameters})
+    return {
+        "version": 1,
+        "fps": fps,
+        "cameras": [c.name for c in cameras],
+        "height_m": height_m,
+        "joints": list(JOINTS),
+        "frames_read": frames_read,
+        "corrupt_frames": corrupt,
+        "frames": frames,
+        "episodes": episodes,
+    }
+
+
+def result_trajectories(result: dict[str, Any]) -> tuple[dict[str, NDArray[np.float64]], list[int]]:
+    """Points (T, 3) per joint of the tracked frames of a result, and their frame indices."""
+    idx = [f["index"] for f in result["frames"]]
+    pts = {
+        n: np.array([f["points"][n] for f in result["frames"]], dtype=np.float64).reshape(-1, 3)
+        for n in result["joints"]
+    }
+    return pts, idx

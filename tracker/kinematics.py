@@ -1,0 +1,171 @@
+"""Forward kinematics of the body model compiled with numba: one loop over particles.
+
+The same equations as `BodyModel.reference_frames` (plain numpy, kept as
+the reference the tests compare against), written per particle with 3x3
+matrices so the 6561 particles of a frame cost about a millisecond instead
+of the tens of milliseconds of batched numpy products.
+
+Point order of the output: `EXTENDED_POINTS`, the 19 `JOINTS` followed by
+the extra flesh points (trunk cone ends, hands).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.joints import JOINTS
+
+EXTRA_POINTS: tuple[str, ...] = (
+    "trunk_l_bottom",
+    "trunk_l_top",
+    "trunk_r_bottom",
+    "trunk_r_top",
+    "l_hand",
+    "r_hand",
+)
+EXTENDED_POINTS: tuple[str, ...] = JOINTS + EXTRA_POINTS
+POINT_INDEX: dict[str, int] = {n: i for i, n in enumerate(EXTENDED_POINTS)}
+
+# Layout of the lengths vector passed to the kernel.
+LENGTH_KEYS: tuple[str, ...] = (
+    "height",
+    "thigh",
+    "shank",
+    "ankle_height",
+    "heel_back",
+    "toe_forward",
+    "hip_half_width",
+    "trunk",
+    "trunk_half_depth_offset",
+    "neck_to_head",
+    "shoulder_half_width",
+    "shoulder_drop",
+    "upper_arm",
+    "forearm",
+    "hand",
+)
+
+
+@nb.njit(cache=True, inline="always")
+def _rot(axis, deg, out):  # type: ignore[no-untyped-def]
+    a = deg * (np.pi / 180.0)
+    c = np.cos(a)
+    s = np.sin(a)
+    out[:, :] = 0.0
+    if axis == 0:
+        out[0, 0] = 1.0
+        out[1, 1] = c
+        out[2, 2] = c
+        out[1, 2] = -s
+        out[2, 1] = s
+    elif axis == 1:
+        out[1, 1] = 1.0
+        out[2, 2] = c
+        out[0, 0] = c
+        out[2, 0] = -s
+        out[0, 2] = s
+    else:
+        out[2, 2] = 1.0
+        out[0, 0] = c
+        out[1, 1] = c
+        out[0, 1] = -s
+        out[1, 0] = s
+
+
+@nb.njit(cache=True, inline="always")
+def _chain(R, axis, deg, tmp, out):  # type: ignore[no-untyped-def]
+    """out = R @ rot(axis, deg)."""
+    _rot(axis, deg, tmp)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = R[i, 0] * tmp[0, j] + R[i, 1] * tmp[1, j] + R[i, 2] * tmp[2, j]
+
+
+@nb.njit(cache=True, inline="always")
+def _put(P, n, k, base, R, vx, vy, vz):  # type: ignore[no-untyped-def]
+    """P[n, k] = base + R @ v."""
+    for i in range(3):
+        P[n, k, i] = base[i] + R[i, 0] * vx + R[i, 1] * vy + R[i, 2] * vz
+
+
+@nb.njit(cache=True, parallel=True)
+def forward_kinematics(Q, L):  # type: ignore[no-untyped-def]
+    """All 25 extended points (N, 25, 3) of configurations Q (N, 31); L the lengths vector."""
+    N = Q.shape[0]
+    P = np.empty((N, 25, 3))
+    H, thigh, shank, ankle_h, heel_b, toe_f, hip_hw = L[0], L[1], L[2], L[3], L[4], L[5], L[6]
+    trunk, tdo, n2h, sh_hw, sh_drop, ua, fa, hand = (
+        L[7],
+        L[8],
+        L[9],
+        L[10],
+        L[11],
+        L[12],
+        L[13],
+        L[14],
+    )
+    for n in nb.prange(N):
+        q = Q[n]
+        tmp = np.empty((3, 3))
+        A = np.empty((3, 3))
+        B = np.empty((3, 3))
+        Rp = np.empty((3, 3))
+        Rt = np.empty((3, 3))
+        Rh = np.empty((3, 3))
+        R1 = np.empty((3, 3))
+        R2 = np.empty((3, 3))
+        R3 = np.empty((3, 3))
+        root = q[0:3]
+        # pelvis: heading (z), obliquity (x), tilt (y)
+        _rot(2, q[3], A)
+        _chain(A, 0, q[5], tmp, B)
+        _chain(B, 1, q[4], tmp, Rp)
+        for i in range(3):
+            P[n, 0, i] = root[i]
+        # trunk and head
+        _chain(Rp, 1, q[6], tmp, A)
+        _chain(A, 0, q[7], tmp, B)
+        _chain(B, 2, q[8], tmp, Rt)
+        _put(P, n, 1, root, Rt, 0.0, 0.0, trunk)
+        neck = P[n, 1]
+        _chain(Rt, 1, q[9], tmp, A)
+        _chain(A, 2, q[10], tmp, Rh)
+        _put(P, n, 2, neck, Rh, 0.0, 0.0, n2h)
+        # trunk cone ends: l bottom 19, l top 20, r bottom 21, r top 22
+        _put(P, n, 19, root, Rp, 0.0, tdo, 0.04 * H)
+        _put(P, n, 20, neck, Rt, 0.0, tdo, -0.06 * H)
+        _put(P, n, 21, root, Rp, 0.0, -tdo, 0.04 * H)
+        _put(P, n, 22, neck, Rt, 0.0, -tdo, -0.06 * H)
+        for side in range(2):
+            sign = 1.0 if side == 0 else -1.0
+            # arms: shoulder 3/4, elbow 5/6, wrist 7/8, hand 23/24; DOFs 23.. / 27..
+            a0 = 23 + 4 * side
+            _put(P, n, 3 + side, neck, Rt, 0.0, sign * sh_hw, -sh_drop)
+            _chain(Rt, 1, -q[a0], tmp, A)
+            _chain(A, 0, sign * q[a0 + 1], tmp, B)
+            _chain(B, 2, q[a0 + 2], tmp, R1)
+            _put(P, n, 5 + side, P[n, 3 + side], R1, 0.0, 0.0, -ua)
+            _chain(R1, 1, -q[a0 + 3], tmp, R2)
+            _put(P, n, 7 + side, P[n, 5 + side], R2, 0.0, 0.0, -fa)
+            _put(P, n, 23 + side, P[n, 7 + side], R2, 0.0, 0.0, -0.5 * hand)
+            # legs: hip 9/10, knee 11/12, ankle 13/14, heel 15/16, toe 17/18; DOFs 11.. / 17..
+            l0 = 11 + 6 * side
+            _put(P, n, 9 + side, root, Rp, 0.0, sign * hip_hw, 0.0)
+            _chain(Rp, 1, -q[l0], tmp, A)
+            _chain(A, 0, sign * q[l0 + 1], tmp, B)
+            _chain(B, 2, sign * q[l0 + 2], tmp, R1)
+            _put(P, n, 11 + side, P[n, 9 + side], R1, 0.0, 0.0, -thigh)
+            _chain(R1, 1, q[l0 + 3], tmp, R2)
+            _put(P, n, 13 + side, P[n, 11 + side], R2, 0.0, 0.0, -shank)
+            _chain(R2, 1, -q[l0 + 4], tmp, A)
+            _chain(A, 0, -sign * q[l0 + 5], tmp, R3)
+            _put(P, n, 15 + side, P[n, 13 + side], R3, -heel_b, 0.0, -ankle_h)
+            _put(P, n, 17 + side, P[n, 13 + side], R3, toe_f, 0.0, -0.6 * ankle_h)
+    return P
+
+
+def lengths_vector(shape: object) -> NDArray[np.float64]:
+    """The kernel's lengths vector from a `BodyShape`."""
+    return np.array([float(getattr(shape, k)) for k in LENGTH_KEYS])
