@@ -1,0 +1,154 @@
+"""The test-scene renderer and its camera set-ups: truth where the person is, noise as asked."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from gaitwatch.tracker.normative_walk import simulate_walk
+from gaitwatch.tracker.scene import BodyShape, Room, render_scene
+from gaitwatch.tracker.scene_setups import look_at, perturb, side_view, two_views
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return simulate_walk(2.0, 20.0, start_xy=(-1.2, 0.0))
+
+
+@pytest.fixture(scope="module")
+def side_scene(walk):
+    return render_scene(walk.points, [side_view()], rng=np.random.default_rng(11), lead_in_frames=6)
+
+
+def test_frames_masks_and_truth_have_matching_shapes(side_scene, walk):
+    s = side_scene
+    assert s.n_frames == 6 + 40
+    assert s.frames[0].shape == (46, 480, 640, 3) and s.frames[0].dtype == np.uint8
+    assert s.masks[0].shape == (46, 480, 640) and s.masks[0].dtype == bool
+    assert s.backgrounds[0].shape == (480, 640, 3)
+    assert np.all(np.isnan(s.points["sacrum"][:6]))
+    np.testing.assert_array_equal(s.points["l_knee"][6:], walk.points["l_knee"])
+
+
+def test_true_mask_covers_the_projected_body(side_scene):
+    s, cam = side_scene, side_scene.cameras[0]
+    for i in range(s.lead_in_frames, s.n_frames):
+        for name in ("sacrum", "neck", "head", "l_knee", "r_knee", "l_ankle", "r_ankle"):
+            u, v = np.round(cam.project(s.points[name][i])).astype(int)
+            if 0 <= u < 640 and 0 <= v < 480:
+                assert s.masks[0][i, v, u], (i, name)
+        # nothing far from the body is marked: the mask lies within the body's padded box
+        uv = cam.project(np.stack([p[i] for p in s.points.values()]))
+        ys, xs = np.nonzero(s.masks[0][i])
+        assert xs.min() >= uv[:, 0].min() - 40 and xs.max() <= uv[:, 0].max() + 40
+        assert ys.min() >= uv[:, 1].min() - 40 and ys.max() <= uv[:, 1].max() + 40
+
+
+def test_person_fills_the_advertised_part_of_the_side_view(side_scene):
+    s = side_scene
+    heights = [np.ptp(np.nonzero(m.any(axis=1))[0]) for m in s.masks[0][s.lead_in_frames :]]
+    assert 0.6 * 480 <= np.median(heights) <= 0.8 * 480
+
+
+def test_lead_in_frames_are_the_empty_room_with_sensor_noise(side_scene):
+    s = side_scene
+    assert not s.masks[0][: s.lead_in_frames].any()
+    assert s.masks[0][s.lead_in_frames :].any(axis=(1, 2)).all()
+    clean = cv2.GaussianBlur(s.backgrounds[0].astype(np.float32), (0, 0), 0.7)
+    diff = s.frames[0][: s.lead_in_frames].astype(np.float32) - clean
+    inner = diff[:, 5:-5, 5:-5]
+    assert np.std(inner) == pytest.approx(3.0, rel=0.2)  # noise_sigma, with a little flicker
+    assert np.percentile(np.abs(inner), 99.99) < 20  # no person-sized change anywhere
+    # the person changes the pixels a lot where the true mask is
+    i = s.n_frames - 10
+    person = np.abs(s.frames[0][i].astype(np.float32) - clean).mean(axis=2)[s.masks[0][i]]
+    assert np.median(person) > 25
+
+
+def test_mask_area_grows_as_the_camera_comes_closer(walk):
+    pose = {k: v[20:21] for k, v in walk.points.items()}
+    x = float(pose["sacrum"][0, 0])
+    areas = []
+    grey = [np.full((480, 640, 3), 128, np.uint8)]
+    for d in (6.0, 3.5, 2.5):
+        cam = look_at((x, -d, 1.0), (x, 0.0, 0.9), focal_px=300.0, dist=(0.0, 0.0, 0.0, 0.0))
+        s = render_scene(
+            pose, [cam], rng=np.random.default_rng(1), background=grey, lead_in_frames=0
+        )
+        areas.append(int(s.masks[0][0].sum()))
+    assert areas[0] < areas[1] < areas[2]
+    # silhouette area scales as 1 / distance^2
+    assert areas[2] / areas[0] == pytest.approx((6.0 / 2.5) ** 2, rel=0.15)
+
+
+def test_body_shape_changes_the_silhouette(walk):
+    pose = {k: v[10:12] for k, v in walk.points.items()}
+    cams = [side_view()]
+    kw = {"background": [np.full((480, 640, 3), 128, np.uint8)], "lead_in_frames": 0}
+    slim = render_scene(pose, cams, rng=np.random.default_rng(2), **kw)
+    heavy = render_scene(pose, cams, rng=np.random.default_rng(2), body=BodyShape.heavy(), **kw)
+    assert heavy.masks[0].sum() > 1.1 * slim.masks[0].sum()
+    # the silhouettes of the same skeleton still overlap: same pose, other girths
+    assert (heavy.masks[0] & slim.masks[0]).sum() > 0.9 * slim.masks[0].sum()
+
+
+def test_floor_shadow_darkens_the_floor_beside_the_feet(walk):
+    pose = {k: v[15:16] for k, v in walk.points.items()}
+    cam = side_view()
+    kw = {"lead_in_frames": 0, "noise_sigma": 0.0}
+    lit = render_scene(pose, [cam], shadow=False, rng=np.random.default_rng(3), **kw)
+    shaded = render_scene(pose, [cam], shadow=True, rng=np.random.default_rng(3), **kw)
+    outside = ~shaded.masks[0][0]
+    darker = lit.frames[0][0].astype(int).sum(2) - shaded.frames[0][0].astype(int).sum(2)
+    assert darker[outside].max() > 60  # a visible shadow ...
+    assert (darker[outside] > 15).sum() > 300  # ... of some size
+    assert darker[outside].min() >= -3  # that only darkens
+
+
+def test_two_views_are_ninety_degrees_apart_and_both_see_the_walkway():
+    cams = two_views()
+    axes = [c.R[2] for c in cams]
+    angle = np.degrees(
+        np.arccos(np.dot(axes[0][:2], axes[1][:2]) / np.prod([np.linalg.norm(a[:2]) for a in axes]))
+    )
+    assert angle == pytest.approx(90.0, abs=1.0)
+    walk = simulate_walk(1.0, 20.0, start_xy=(0.0, 0.0))
+    s = render_scene(walk.points, cams, rng=np.random.default_rng(4), lead_in_frames=0)
+    for m in s.masks:
+        assert m.any(axis=(1, 2)).all()
+    assert [c.table for c in cams] == ["cam_1", "cam_2"]
+
+
+def test_perturb_is_a_small_exact_calibration_error():
+    cam = side_view()
+    bad = perturb(cam, np.random.default_rng(5), deg=0.5, mm=10)
+    d_rot = cv2.Rodrigues(bad.R @ cam.R.T)[0]
+    assert np.degrees(np.linalg.norm(d_rot)) == pytest.approx(0.5, abs=1e-6)
+    assert np.linalg.norm(bad.center - cam.center) == pytest.approx(0.010, abs=1e-9)
+    shift = np.linalg.norm(
+        bad.project(np.array([0.0, 0.0, 0.9])) - cam.project(np.array([0.0, 0.0, 0.9]))
+    )
+    assert 0.5 < shift < 15
+
+
+def test_bad_inputs_are_named(walk):
+    pts = dict(walk.points)
+    del pts["l_toe"]
+    with pytest.raises(ValueError, match="l_toe"):
+        render_scene(pts, [side_view()], rng=np.random.default_rng(0))
+    far = look_at((0.0, -9.0, 1.0), (0.0, 0.0, 1.0))
+    with pytest.raises(ValueError, match="outside the room"):
+        render_scene(walk.points, [far], rng=np.random.default_rng(0), background=Room())
+    bg = np.zeros((10, 10, 3), np.uint8)
+    with pytest.raises(ValueError, match="does not fit camera"):
+        render_scene(walk.points, [side_view()], rng=np.random.default_rng(0), background=[bg])
+
+
+def test_absent_person_frames_render_empty(walk):
+    pts = {k: v[:6].copy() for k, v in walk.points.items()}
+    for v in pts.values():
+        v[2:4] = np.nan
+    s = render_scene(pts, [side_view()], rng=np.random.default_rng(6), lead_in_frames=0)
+    assert not s.masks[0][2:4].any()
+    assert np.all(np.isnan(s.points["sacrum"][2:4]))
