@@ -152,3 +152,43 @@ def test_absent_person_frames_render_empty(walk):
     s = render_scene(pts, [side_view()], rng=np.random.default_rng(6), lead_in_frames=0)
     assert not s.masks[0][2:4].any()
     assert np.all(np.isnan(s.points["sacrum"][2:4]))
+
+
+def test_written_scene_decodes_with_the_right_frames_calibration_and_truth(tmp_path):
+    import tomllib
+
+    from gaitwatch.daemon.scene_files import read_ground_truth, write_scene
+    from gaitwatch.tracker.camera import parse_calibration
+
+    walk = simulate_walk(1.0, 20.0, start_xy=(-0.3, 0.0))
+    cams = two_views(size=(320, 240))
+    scene = render_scene(walk.points, cams, rng=np.random.default_rng(8), lead_in_frames=4)
+    told = [perturb(c, np.random.default_rng(9)) for c in cams]
+    paths = write_scene(
+        scene, tmp_path / "s", fps=20.0, events=walk.events, params=walk.params, calibration=told
+    )
+    assert [p.name for p in paths.videos] == ["front.mp4", "back.mp4"]
+    for video, frames in zip(paths.videos, scene.frames, strict=True):
+        cap = cv2.VideoCapture(str(video))
+        assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(20.0)
+        got = []
+        while True:
+            ok, f = cap.read()
+            if not ok:
+                break
+            got.append(f)
+        cap.release()
+        assert len(got) == 24
+        assert got[0].shape == (240, 320, 3)
+        # lossy, but the same pictures
+        assert np.mean(np.abs(np.stack(got).astype(int) - frames.astype(int))) < 8
+    back = parse_calibration(tomllib.loads(paths.calibration.read_text()))
+    assert [c.name for c in back] == ["front", "back"]
+    np.testing.assert_allclose(back[1].tvec, told[1].tvec)
+    truth = read_ground_truth(paths.ground_truth)
+    assert truth["lead_in_frames"] == 4 and truth["videos"] == ["front.mp4", "back.mp4"]
+    assert truth["points"]["l_ankle"].shape == (24, 3)
+    np.testing.assert_allclose(truth["points"]["l_ankle"][4:], walk.points["l_ankle"], atol=1e-6)
+    assert np.all(np.isnan(truth["points"]["sacrum"][:4]))
+    np.testing.assert_allclose(truth["events"]["r_heel_strike"], walk.events["r_heel_strike"] + 0.2)
+    assert truth["params"]["cadence_spm"] == pytest.approx(walk.params["cadence_spm"])

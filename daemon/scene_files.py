@@ -1,0 +1,217 @@
+"""Write rendered test scenes to disk: one mp4 per camera, the calibration TOML and the truth JSON.
+
+Test-scene tooling only, and the one place in the project that writes pixels:
+those of synthetic scenes from `gaitwatch.tracker.scene`, never of a camera.
+The demo and the tests feed these files to `gaitwatch analyze` and to the
+daemon exactly as they would real videos.
+
+Ground-truth JSON (version 1)::
+
+    {"version": 1, "fps": 20.0, "lead_in_frames": 20, "cameras": ["side"],
+     "videos": ["side.mp4"], "calibration": "calib.toml", "joints": [...19 names],
+     "frames": [{"index": 20, "t": 1.0, "points": {"sacrum": [x, y, z], ...}}, ...],
+     "events": {"l_heel_strike": [1.57, ...], ...},   # seconds from the video's first frame
+     "params": {"speed_mps": 1.2, ...}}               # the true gait parameters, when known
+
+Frames with nobody in view are omitted, as in the `analyze` output.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from gaitwatch.tracker.camera import Camera, format_calibration
+from gaitwatch.tracker.joints import JOINTS
+from gaitwatch.tracker.scene import Scene
+
+logger = logging.getLogger(__name__)
+
+
+class SceneWriteError(RuntimeError):
+    """OpenCV could not write or read back a scene video."""
+
+
+@dataclass(frozen=True)
+class ScenePaths:
+    """Where a written scene lies: videos in calibration order, calibration, ground truth."""
+
+    directory: Path
+    videos: list[Path]
+    calibration: Path
+    ground_truth: Path
+
+
+def _safe_name(name: str, used: set[str]) -> str:
+    stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in name) or "cam"
+    out, k = stem, 2
+    while out in used:
+        out, k = f"{stem}_{k}", k + 1
+    used.add(out)
+    return out
+
+
+def write_video(path: Path, frames: np.ndarray, fps: float) -> None:
+    """Write (T, H, W, 3) uint8 BGR frames as an mp4 (mp4v) and check OpenCV reads it back.
+
+    Raises
+    ------
+    SceneWriteError
+        When the writer does not open or the file does not decode with the
+        same frame count and size.
+    """
+    T, h, w = frames.shape[:3]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+    if not writer.isOpened():
+        raise SceneWriteError(
+            f"cv2.VideoWriter could not open {path} for mp4v; is the folder writable and"
+            " does this OpenCV build have an mp4 encoder?"
+        )
+    try:
+        for f in frames:
+            writer.write(np.ascontiguousarray(f))
+    finally:
+        writer.release()
+    cap = cv2.VideoCapture(str(path))
+    try:
+        count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        ok, first = cap.read()
+    finally:
+        cap.release()
+    if not ok or first.shape != (h, w, 3) or count != T:
+        raise SceneWriteError(
+            f"{path} does not read back: {count} frames of "
+            f"{None if first is None else first.shape} for {T} of {(h, w, 3)} written"
+        )
+
+
+def write_scene(
+    scene: Scene,
+    out_dir: str | Path,
+    *,
+    fps: float,
+    events: Mapping[str, Any] | None = None,
+    params: Mapping[str, float] | None = None,
+    calibration: list[Camera] | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> ScenePaths:
+    """Write a scene's videos, calibration and ground truth under `out_dir`.
+
+    Parameters
+    ----------
+    scene : Scene
+    out_dir : path
+        Created if missing; files of the same names are replaced.
+    fps : float
+        Frame rate of the videos.
+    events : mapping name -> seconds, optional
+        Gait events in seconds from the first frame of the walk (as
+        `simulate_walk` gives them); written shifted by the lead-in.
+    params : mapping, optional
+        The true gait parameters.
+    calibration : list of Camera, optional
+        The cameras to write to the TOML (a perturbed calibration, say);
+        default the true ones of the scene.
+    extra : mapping, optional
+        More JSON-able keys for the ground truth (the trial's name, a seed).
+
+    Returns
+    -------
+    ScenePaths
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cams = scene.cameras if calibration is None else calibration
+    if len(cams) != len(scene.frames):
+        raise ValueError(f"{len(cams)} calibration cameras for {len(scene.frames)} videos")
+    used: set[str] = set()
+    videos = []
+    for cam, frames in zip(scene.cameras, scene.frames, strict=True):
+        path = out / f"{_safe_name(cam.name, used)}.mp4"
+        write_video(path, frames, fps)
+        videos.append(path)
+    calib = out / "calib.toml"
+    calib.write_text(format_calibration(list(cams)), encoding="utf-8")
+
+    shift = scene.lead_in_frames / fps
+    frames_json = []
+    for i in range(scene.n_frames):
+        pts = {n: scene.points[n][i] for n in JOINTS}
+        if not all(np.all(np.isfinite(p)) for p in pts.values()):
+            continue
+        frames_json.append(
+            {
+                "index": i,
+                "t": i / fps,
+                "points": {n: [round(float(v), 6) for v in p] for n, p in pts.items()},
+            }
+        )
+    truth: dict[str, Any] = {
+        "version": 1,
+        "fps": float(fps),
+        "lead_in_frames": scene.lead_in_frames,
+        "cameras": [c.name for c in scene.cameras],
+        "videos": [v.name for v in videos],
+        "calibration": calib.name,
+        "joints": list(JOINTS),
+        "frames": frames_json,
+        "events": {k: [float(t) + shift for t in v] for k, v in (events or {}).items()},
+        "params": {k: float(v) for k, v in (params or {}).items()},
+    }
+    truth.update(extra or {})
+    gt = out / "ground_truth.json"
+    gt.write_text(json.dumps(truth), encoding="utf-8")
+    logger.info("wrote scene of %d frames, %d camera(s) to %s", scene.n_frames, len(videos), out)
+    return ScenePaths(directory=out, videos=videos, calibration=calib, ground_truth=gt)
+
+
+def read_ground_truth(path: str | Path) -> dict[str, Any]:
+    """A ground-truth JSON with its points as arrays: ``points[name]`` (n_frames, 3), NaN gaps.
+
+    n_frames is one past the last frame index in the file; the other keys are
+    as written (events in seconds from the video's first frame).
+    """
+    doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    n = 1 + max((f["index"] for f in doc["frames"]), default=-1)
+    pts = {name: np.full((n, 3), np.nan) for name in doc["joints"]}
+    for f in doc["frames"]:
+        for name, p in f["points"].items():
+            pts[name][f["index"]] = p
+    doc["points"] = pts
+    doc["events"] = {k: np.asarray(v, np.float64) for k, v in doc["events"].items()}
+    return doc
+
+
+def demo_scene(
+    out_dir: str | Path, *, seconds: float = 7.0, fps: float = 20.0, seed: int = 0
+) -> ScenePaths:
+    """The built-in demo scene: a person walks into an empty room, across a side view, and out.
+
+    A normative walk of 1.72 m at 1.1 m/s from outside the view on the left to
+    outside on the right, after 1.5 s of empty room, about four strides in
+    view, rendered 640x480 at `fps` with noise and a shadow.
+    """
+    from gaitwatch.tracker.normative_walk import simulate_walk
+    from gaitwatch.tracker.scene import render_scene
+    from gaitwatch.tracker.scene_setups import side_view
+
+    rng = np.random.default_rng(seed)
+    walk = simulate_walk(seconds, fps, height_m=1.72, speed_mps=1.1, start_xy=(-3.6, 0.0), rng=rng)
+    cam = side_view(distance_m=4.0, person_fraction=0.6)
+    lead = round(1.5 * fps)
+    scene = render_scene(walk.points, [cam], rng=rng, lead_in_frames=lead)
+    return write_scene(
+        scene,
+        out_dir,
+        fps=fps,
+        events=walk.events,
+        params=walk.params,
+        extra={"height_m": 1.72, "source": "normative_walk", "seed": seed},
+    )
