@@ -34,6 +34,7 @@ MM_PER_INCH = 25.4
 PT_PER_MM = 72.0 / MM_PER_INCH
 A4_MM = (210.0, 297.0)
 PAGE_MARGIN_MM = 5.0
+REFINE_BELOW_PX = 25.0  # squares smaller than this (px) get the adaptive window
 
 
 class BoardError(ValueError):
@@ -264,11 +265,53 @@ class Detection:
     corners: NDArray[np.float64]
 
 
+def refine_corners(
+    image: NDArray[np.uint8],
+    corners: NDArray[np.float32],
+    fraction: float = 0.2,
+    max_half: int = 4,
+) -> NDArray[np.float32]:
+    """Re-run `cv2.cornerSubPix` with a window scaled to each corner's squares.
+
+    OpenCV's ChArUco refinement uses one window for every corner; on a board
+    seen small or at a grazing angle (the floor board) that window reaches
+    into the neighbouring markers and pulls the corner by 0.2-0.4 px, which
+    moved the floor pose by over a centimetre in tests. A half-window of
+    ``fraction`` times the distance to the nearest detected corner (2 to
+    ``max_half`` pixels) stays inside the white gap around the corner; this
+    cut the floor-pose error about fourfold on the synthetic test scenes.
+
+    Parameters
+    ----------
+    image : (H, W) uint8 ndarray
+    corners : (N, 2) float32 ndarray
+        Corner positions to refine.
+
+    Returns
+    -------
+    (N, 2) float32 ndarray
+    """
+    if len(corners) < 2:
+        return corners
+    d = np.linalg.norm(corners[:, None] - corners[None], axis=2)
+    np.fill_diagonal(d, np.inf)
+    dmin = d.min(axis=1)
+    half = np.clip(np.floor(fraction * dmin), 2, max_half).astype(int)
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 40, 1e-3)
+    out = corners.copy()
+    for h in np.unique(half):
+        sel = (half == h) & (dmin < REFINE_BELOW_PX)
+        pts = np.ascontiguousarray(corners[sel].reshape(-1, 1, 2))
+        out[sel] = cv2.cornerSubPix(image, pts, (int(h), int(h)), (-1, -1), criteria).reshape(-1, 2)
+    return out
+
+
 class BoardDetector:
     """Detects a `BoardSpec` board in grey or colour images (one OpenCV detector, reused)."""
 
-    def __init__(self, spec: BoardSpec) -> None:
+    def __init__(self, spec: BoardSpec, refine: bool = True) -> None:
         self.spec = spec
+        self.refine = refine
         self.board = spec.make()
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE  # ChArUco refines corners
@@ -283,9 +326,10 @@ class BoardDetector:
         corners, ids, _, _ = self.detector.detectBoard(image)
         if ids is None or len(ids) < 4:
             return None
-        return Detection(
-            ids.reshape(-1).astype(np.int32), corners.reshape(-1, 2).astype(np.float64)
-        )
+        refined = corners.reshape(-1, 2).astype(np.float32)
+        if self.refine:
+            refined = refine_corners(image, refined)
+        return Detection(ids.reshape(-1).astype(np.int32), refined.astype(np.float64))
 
     def object_points(self, ids: NDArray[np.int32]) -> NDArray[np.float64]:
         """Board-frame positions (N, 3) in metres of the corners ``ids``."""

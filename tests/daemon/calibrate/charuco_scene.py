@@ -11,6 +11,7 @@ then blur and noise. Frames exist only in memory (and in tmp_path videos).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -19,6 +20,15 @@ from numpy.typing import NDArray
 from gaitwatch.daemon.calibrate.board import BoardSpec, render_board
 
 SUPERSAMPLE = 2
+TILT = (15.0, 40.0)
+DEPTH = (0.28, 0.42)  # metres: the A4 board held close, filling much of the image
+
+# The camera every synthetic test looks through: 960x720, small barrel distortion.
+K_TRUE = np.array([[800.0, 0.0, 478.3], [0.0, 800.0, 362.7], [0.0, 0.0, 1.0]])
+DIST_TRUE = np.array([-0.12, 0.05, 0.001, -0.0005])
+SIZE = (960, 720)
+WAVE_BOARD = BoardSpec((9, 6), 0.030, 0.022)  # A4, held in the hand
+FLOOR_BOARD = BoardSpec((7, 5), 0.100, 0.075)  # 70 x 50 cm poster on the floor
 
 
 @dataclass
@@ -121,10 +131,121 @@ def waving_poses(
     for i in range(n):
         gx, gy = grid[i % len(grid)] if i < len(grid) else rng.uniform(0.3, 0.7, 2)
         gx, gy = gx + rng.uniform(-0.05, 0.05), gy + rng.uniform(-0.05, 0.05)
-        z = rng.uniform(0.40, 0.65)
+        z = rng.uniform(*DEPTH)
         sx, sy = rng.choice([-1, 1], 2)
-        R = rot(sx * rng.uniform(15, 40), sy * rng.uniform(15, 40), rng.uniform(-25, 25))
+        R = rot(
+            sx * rng.uniform(TILT[0], TILT[1]),
+            sy * rng.uniform(TILT[0], TILT[1]),
+            rng.uniform(-25, 25),
+        )
         ray = np.linalg.solve(cam.K, np.array([gx * w, gy * h, 1.0]))
         t = z * ray - R @ centre_b
         poses.append((cv2.Rodrigues(R)[0].ravel(), t))
     return poses
+
+
+def look_at(
+    centre: NDArray[np.float64], target: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """World -> camera (R, t) of a level camera (no roll) at ``centre`` looking at ``target``."""
+    z = np.asarray(target, np.float64) - centre
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    R = np.stack([x, y, z])
+    return R, -R @ centre
+
+
+def floor_board_pose(
+    spec: BoardSpec, R_w: NDArray[np.float64], t_w: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Board -> camera pose of a board lying at the world origin (floor module's convention).
+
+    ``X_world = A (X_board - b)`` with ``A = diag(1, -1, -1)``, ``b = (0, height, 0)``,
+    written out here independently of the code under test.
+    """
+    A = np.diag([1.0, -1.0, -1.0])
+    b = np.array([0.0, spec.size_m[1], 0.0])
+    R_b = R_w @ A
+    t_b = t_w - R_b @ b
+    return cv2.Rodrigues(R_b)[0].ravel(), t_b
+
+
+def person_points(x: float, y: float, height: float) -> tuple[NDArray[np.float64], ...]:
+    """Surface samples of a standing person: a body cylinder and a head sphere."""
+    head_r = 0.11
+    body_r = 0.15
+    a = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    ring = np.stack([x + body_r * np.cos(a), y + body_r * np.sin(a)], axis=1)
+    top = height - 2 * head_r + 0.02
+    body = np.concatenate(
+        [np.column_stack([ring, np.zeros(48)]), np.column_stack([ring, np.full(48, top)])]
+    )
+    u, v = np.meshgrid(np.linspace(0, np.pi, 16), a)
+    head = np.stack(
+        [
+            x + head_r * np.sin(u) * np.cos(v),
+            y + head_r * np.sin(u) * np.sin(v),
+            height - head_r + head_r * np.cos(u),
+        ],
+        axis=-1,
+    ).reshape(-1, 3)
+    return body, head
+
+
+def person_mask(
+    K: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    rvec: NDArray[np.float64],
+    tvec: NDArray[np.float64],
+    size: tuple[int, int],
+    x: float,
+    y: float,
+    height: float,
+) -> NDArray[np.uint8]:
+    """Silhouette (0/255) of `person_points` seen by a camera: union of two convex hulls."""
+    mask = np.zeros((size[1], size[0]), np.uint8)
+    for pts in person_points(x, y, height):
+        uv, _ = cv2.projectPoints(pts, rvec, tvec, K, dist)
+        hull = cv2.convexHull(np.round(uv.reshape(-1, 2) * 16).astype(np.int32))
+        cv2.fillConvexPoly(mask, hull, 255, lineType=cv2.LINE_8, shift=4)
+    return mask
+
+
+@lru_cache(maxsize=1)
+def scene_camera() -> SceneCamera:
+    """The shared test camera (its pixel grid takes a second or two to build)."""
+    return SceneCamera(K_TRUE, DIST_TRUE, SIZE)
+
+
+@lru_cache(maxsize=2)
+def waving_frames(n: int = 15, seed: int = 11) -> tuple[NDArray[np.uint8], ...]:
+    """``n`` views of `WAVE_BOARD` waved in front of `scene_camera` (noise, blur)."""
+    rng = np.random.default_rng(seed)
+    cam = scene_camera()
+    board = board_image(WAVE_BOARD)
+    bg = textured_background(cam.size, rng)
+    return tuple(
+        render(cam, board, r, t, rng, background=bg)
+        for r, t in waving_poses(WAVE_BOARD, cam, n, rng)
+    )
+
+
+# Two cameras watching the floor board; the first also watches the walkway (y ~ 1.2 m).
+FLOOR_CAMERAS = (
+    (np.array([0.35, -2.0, 1.9]), np.array([0.35, 0.8, 0.6])),
+    (np.array([2.2, -1.0, 2.1]), np.array([0.35, 0.25, 0.0])),
+)
+
+
+@lru_cache(maxsize=2)
+def floor_frames(which: int, n: int = 6, seed: int = 5) -> tuple[NDArray[np.uint8], ...]:
+    """``n`` noisy frames of `FLOOR_BOARD` on the floor seen by ``FLOOR_CAMERAS[which]``."""
+    rng = np.random.default_rng(seed + which)
+    cam = scene_camera()
+    R_w, t_w = look_at(*FLOOR_CAMERAS[which])
+    rvec, tvec = floor_board_pose(FLOOR_BOARD, R_w, t_w)
+    board = board_image(FLOOR_BOARD)
+    bg = textured_background(cam.size, rng)
+    return tuple(render(cam, board, rvec, tvec, rng, background=bg) for _ in range(n))
