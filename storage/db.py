@@ -29,16 +29,17 @@ import sqlite3
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from alembic import command
-from alembic.config import Config
-from alembic.runtime.migration import MigrationContext
-from alembic.script import ScriptDirectory
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session
 
+if TYPE_CHECKING:
+    from alembic.config import Config
+
 logger = logging.getLogger(__name__)
+# Alembic announces each of its plugins at INFO whenever it loads: noise in the daemon's log.
+logging.getLogger("alembic.runtime.plugins").setLevel(logging.WARNING)
 
 MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
 DEFAULT_BUSY_TIMEOUT_S = 10.0
@@ -128,8 +129,15 @@ class Database:
 
     def revision(self) -> str | None:
         """The schema revision the database is at (Alembic's), or None for an empty file."""
+        # Plain SQL rather than Alembic's MigrationContext: no log lines for a plain read.
         with self.engine.connect() as conn:
-            return MigrationContext.configure(conn).get_current_revision()
+            has_table = conn.exec_driver_sql(
+                "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'alembic_version'"
+            ).first()
+            if has_table is None:
+                return None
+            row = conn.exec_driver_sql("SELECT version_num FROM alembic_version").first()
+            return None if row is None else str(row[0])
 
     def close(self) -> None:
         """Close every pooled connection (a checkpoint folds the WAL back into the file)."""
@@ -152,6 +160,9 @@ def _on_begin(conn: Any) -> None:
 
 def alembic_config() -> Config:
     """An Alembic configuration pointing at this package's migrations (no ini file)."""
+    # Imported here, after the plugin logger is quieted: importing alembic logs at INFO.
+    from alembic.config import Config
+
     config = Config()
     config.set_main_option("script_location", str(MIGRATIONS_DIR))
     return config
@@ -159,6 +170,8 @@ def alembic_config() -> Config:
 
 def head_revision() -> str:
     """The newest schema revision this version of gaitwatch knows."""
+    from alembic.script import ScriptDirectory
+
     head = ScriptDirectory.from_config(alembic_config()).get_current_head()
     if head is None:
         raise RuntimeError(f"no migration found in {MIGRATIONS_DIR}; the install is broken")
@@ -167,8 +180,12 @@ def head_revision() -> str:
 
 def upgrade(database: Database, revision: str = "head") -> None:
     """Migrate the database to ``revision`` (default: the newest), in one transaction."""
+    from alembic import command
+
     config = alembic_config()
     before = database.revision()
+    if revision == "head" and before == head_revision():
+        return  # nothing to do: do not wait for the write lock a running writer may hold
     with database._write_engine.begin() as conn:
         config.attributes["connection"] = conn
         command.upgrade(config, revision)
