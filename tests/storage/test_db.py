@@ -114,9 +114,7 @@ def test_upgrade_of_a_database_made_by_the_first_revision(db_path: Path) -> None
 def test_schema_has_no_column_that_can_hold_an_image(db: Database, db_path: Path) -> None:
     conn = sqlite3.connect(db_path)
     try:
-        tables = conn.execute(
-            "SELECT name, sql FROM sqlite_master WHERE type = 'table'"
-        ).fetchall()
+        tables = conn.execute("SELECT name, sql FROM sqlite_master WHERE type = 'table'").fetchall()
         assert {name for name, _ in tables} >= {
             "cameras",
             "episodes",
@@ -134,7 +132,8 @@ def test_schema_has_no_column_that_can_hold_an_image(db: Database, db_path: Path
                 assert sql.rstrip().endswith("STRICT"), name
         # STRICT tables refuse binary data in every column, not just by declaration.
         conn.execute(
-            "INSERT INTO cameras (id, name, created_at) VALUES (1, 'c', '2026-01-01T00:00:00.000000Z')"
+            "INSERT INTO cameras (id, name, created_at) "
+            "VALUES (1, 'c', '2026-01-01T00:00:00.000000Z')"
         )
         with pytest.raises(sqlite3.IntegrityError, match="cannot store BLOB"):
             conn.execute(

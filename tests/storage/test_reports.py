@@ -123,7 +123,9 @@ def test_catch_up_computes_every_missed_night_once(db: Database, tz: ZoneInfo) -
         assert missed.episodes["total"] == 0 and "no_walks" in _codes(missed)
         assert repository.count_rows(session=session)["nightly_reports"] == 10
         # At most max_days back.
-        assert catch_up_reports(session=session, until=days[9] + timedelta(3), tz=tz, max_days=2) == [
+        assert catch_up_reports(
+            session=session, until=days[9] + timedelta(3), tz=tz, max_days=2
+        ) == [
             days[9] + timedelta(2),
             days[9] + timedelta(3),
         ]

@@ -39,7 +39,9 @@ def test_retention_prunes_steps_then_episodes_and_keeps_summaries(
     with db.session() as session:
         before = {
             a.day: a.medians
-            for a in daily_aggregates(session=session, first=first, last=first + timedelta(59), tz=tz)
+            for a in daily_aggregates(
+                session=session, first=first, last=first + timedelta(59), tz=tz
+            )
         }
         steps_before = repository.count_rows(session=session)["steps"]
     with db.session(write=True) as session:
