@@ -1,0 +1,389 @@
+"""The daemon's TOML configuration: pydantic models validated once at start-up.
+
+Every model forbids unknown keys, so a typo fails at start-up with a message
+that names the key path (``cameras[0].sorce: unknown key``). Relative paths
+are taken relative to the config file. The file is ``--config FILE``, else
+``$GAITWATCH_CONFIG``, else ``/etc/gaitwatch/config.toml``.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+import re
+import tomllib
+from dataclasses import dataclass
+from datetime import time
+from pathlib import Path
+from typing import Any
+from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from gaitwatch.tracker.camera import CalibrationError, Camera, parse_calibration
+from gaitwatch.tracker.silhouette import SegmentationParams
+
+CONFIG_ENV = "GAITWATCH_CONFIG"
+DEFAULT_CONFIG_PATH = Path("/etc/gaitwatch/config.toml")
+
+
+def _state_dir() -> Path:
+    """systemd's StateDirectory when run as a service, else the user's state folder."""
+    env = os.environ.get("STATE_DIRECTORY")
+    if env:
+        return Path(env.split(":")[0])
+    return Path(os.environ.get("XDG_STATE_HOME", Path.home() / ".local" / "state")) / "gaitwatch"
+
+
+class ConfigError(ValueError):
+    """The configuration is invalid; ``messages`` holds one line per mistake."""
+
+    def __init__(self, messages: list[str]) -> None:
+        super().__init__("\n".join(messages))
+        self.messages = messages
+
+
+class BaseConfig(BaseModel):
+    """Unknown keys are errors, so typos fail at start-up."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PersonConfig(BaseConfig):
+    height_m: float = Field(
+        1.70, ge=0.5, le=2.5, title="Height", description="the person's height in metres"
+    )
+
+
+class CameraConfig(BaseConfig):
+    name: str = Field(..., min_length=1, description="human name of the camera ('hallway')")
+    source: str | int = Field(
+        0, description="device index or path, a video file, or an rtsp:// / http:// URL"
+    )
+    calibration: Path = Field(..., description="calibration TOML (spec section 2)")
+    calibration_table: str | None = Field(None, description="table of that file; default the first")
+    pace: bool = Field(True, description="files only: play at the file's frame rate")
+    fps: float | None = Field(
+        None, gt=0, le=240, description="frame rate when the source does not report one"
+    )
+
+    @field_validator("source")
+    @classmethod
+    def _source_not_empty(cls, v: str | int) -> str | int:
+        if isinstance(v, int) and v < 0:
+            raise ValueError("a device index must be >= 0")
+        if isinstance(v, str) and not v.strip():
+            raise ValueError("must not be empty: give a device path, a file or a URL")
+        return v
+
+
+class StorageConfig(BaseConfig):
+    database: Path = Field(
+        default_factory=lambda: _state_dir() / "gaitwatch.db", description="SQLite file"
+    )
+    retention_days: int = Field(
+        730, ge=1, le=36500, description="episodes older than this are deleted each night"
+    )
+
+
+class ApiConfig(BaseConfig):
+    allow_remote: bool = Field(False, description="allow a non-loopback bind address")
+    host: str = Field("127.0.0.1", description="bind address; loopback unless allow_remote")
+    port: int = Field(8765, ge=0, le=65535, description="TCP port; 0 picks a free one")
+    token_file: Path = Field(
+        default_factory=lambda: _state_dir() / "api-token",
+        description="bearer token, created on first start with mode 0600",
+    )
+    enabled: bool = Field(True, description="serve the REST API")
+
+    @field_validator("host")
+    @classmethod
+    def _loopback_only(cls, host: str, info: ValidationInfo) -> str:
+        if info.data.get("allow_remote") or host == "localhost":
+            return host
+        try:
+            loop = ipaddress.ip_address(host).is_loopback
+        except ValueError:
+            loop = False
+        if not loop:
+            raise ValueError(
+                f"{host!r} is not a loopback address; gait data stays on this machine "
+                "unless you also set allow_remote = true"
+            )
+        return host
+
+
+_HHMM = re.compile(r"^([01]\d|2[0-3]):([0-5]\d)$")
+
+
+class ReportsConfig(BaseConfig):
+    nightly_at: str = Field("02:00", description="local time HH:MM of the nightly report")
+    timezone: str | None = Field(None, description="IANA zone ('Europe/Paris'); default: system")
+
+    @field_validator("nightly_at")
+    @classmethod
+    def _hhmm(cls, v: str) -> str:
+        if not _HHMM.match(v):
+            raise ValueError(f"expected HH:MM (24 h), got {v!r}")
+        return v
+
+    @field_validator("timezone")
+    @classmethod
+    def _zone(cls, v: str | None) -> str | None:
+        if v is None:
+            return v
+        try:
+            ZoneInfo(v)
+        except (ZoneInfoNotFoundError, ValueError):
+            raise ValueError(
+                f"unknown time zone {v!r}; use an IANA name like 'Europe/Paris'"
+            ) from None
+        return v
+
+    @property
+    def at(self) -> time:
+        h, m = self.nightly_at.split(":")
+        return time(int(h), int(m))
+
+
+class WorkersConfig(BaseConfig):
+    count: int = Field(1, ge=1, le=32, description="tracker worker processes")
+    queue_size: int = Field(
+        4, ge=1, le=256, description="episodes waiting for a worker; more are recorded skipped"
+    )
+    episode_timeout_s: float = Field(
+        900.0, gt=0, description="a worker busy longer on one episode is killed (hung)"
+    )
+    stop_timeout_s: float = Field(
+        20.0, ge=0, description="on SIGTERM, how long in-flight episodes may still finish"
+    )
+    tracker: dict[str, int | float | bool | str] = Field(
+        default_factory=dict,
+        description="TrackerConfig overrides (particles, iterations...), checked at start-up",
+    )
+
+
+class SegmentationConfig(BaseConfig):
+    work_width: int = Field(320, ge=32, le=4096, description="segmentation width in pixels")
+    var_threshold: float = Field(24.0, gt=0, description="MOG2 foreground threshold")
+    learning_rate: float = Field(0.002, ge=0, le=1, description="background adaptation per frame")
+    warmup_frames: int = Field(30, ge=0, description="frames of fast learning at start-up")
+    min_area_frac: float = Field(0.004, gt=0, lt=1, description="smallest person blob / frame")
+    max_area_frac: float = Field(0.6, gt=0, le=1, description="largest person blob / frame")
+    freeze_max_frames: int = Field(3000, ge=1, description="longest freeze of a still blob")
+
+    def params(self) -> SegmentationParams:
+        try:
+            return SegmentationParams(**self.model_dump())
+        except ValueError as exc:  # cross-field checks live in SegmentationParams
+            raise ConfigError([f"segmentation: {exc}"]) from None
+
+
+class EpisodeConfig(BaseConfig):
+    min_speed_mps: float = Field(0.25, gt=0, le=5, description="start: floor speed above this")
+    min_distance_m: float = Field(0.8, gt=0, le=50, description="start: moved this far")
+    start_window_s: float = Field(1.5, gt=0, le=30, description="start: within this time")
+    stop_speed_mps: float = Field(0.1, ge=0, le=5, description="stop: slower than this ...")
+    stop_after_s: float = Field(1.5, gt=0, le=60, description="... for this long")
+    lost_after_s: float = Field(0.5, gt=0, le=60, description="end: nobody seen for this long")
+    min_duration_s: float = Field(2.0, ge=0, le=600, description="shorter: recorded too_short")
+    max_duration_s: float = Field(30.0, gt=1, le=600, description="longer walks are split")
+    pre_roll_s: float = Field(0.5, ge=0, le=10, description="frames kept before the start")
+    max_memory_mb: int = Field(
+        64,
+        ge=1,
+        le=65536,
+        description="silhouettes of one episode (bit-packed); a longer one is split",
+    )
+
+    @model_validator(mode="after")
+    def _order(self) -> EpisodeConfig:
+        if self.stop_speed_mps >= self.min_speed_mps:
+            raise ValueError("stop_speed_mps must be below min_speed_mps (hysteresis)")
+        if self.min_duration_s >= self.max_duration_s:
+            raise ValueError("min_duration_s must be below max_duration_s")
+        return self
+
+
+class LoggingConfig(BaseConfig):
+    level: str = Field("INFO", description="DEBUG, INFO, WARNING or ERROR")
+
+    @field_validator("level")
+    @classmethod
+    def _level(cls, v: str) -> str:
+        v = v.upper()
+        if v not in ("DEBUG", "INFO", "WARNING", "ERROR"):
+            raise ValueError(f"expected DEBUG, INFO, WARNING or ERROR, got {v!r}")
+        return v
+
+
+class DaemonConfig(BaseConfig):
+    """The whole file."""
+
+    person: PersonConfig = Field(default_factory=PersonConfig)
+    cameras: list[CameraConfig] = Field(..., min_length=1, max_length=8)
+    storage: StorageConfig = Field(default_factory=StorageConfig)
+    api: ApiConfig = Field(default_factory=ApiConfig)
+    reports: ReportsConfig = Field(default_factory=ReportsConfig)
+    workers: WorkersConfig = Field(default_factory=WorkersConfig)
+    segmentation: SegmentationConfig = Field(default_factory=SegmentationConfig)
+    episodes: EpisodeConfig = Field(default_factory=EpisodeConfig)
+    logging: LoggingConfig = Field(default_factory=LoggingConfig)
+
+    @field_validator("cameras")
+    @classmethod
+    def _unique_names(cls, v: list[CameraConfig]) -> list[CameraConfig]:
+        names = [c.name for c in v]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"camera names must be unique; repeated: {', '.join(dup)}")
+        return v
+
+
+@dataclass(frozen=True)
+class RuntimeConfig:
+    """The validated config plus what is derived from it (calibrated cameras, zone)."""
+
+    config: DaemonConfig
+    cameras: list[Camera]
+    path: Path | None = None
+
+    @property
+    def tz(self) -> ZoneInfo | None:
+        z = self.config.reports.timezone
+        return ZoneInfo(z) if z else None
+
+
+def _loc(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _messages(exc: ValidationError) -> list[str]:
+    msgs = []
+    for err in exc.errors():
+        # drop pydantic's union branch names ("str", "int") from the path
+        loc = tuple(p for p in err["loc"] if p not in ("str", "int", "function-after"))
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key (check the spelling; see deploy/config.example.toml)"
+        elif err["type"] == "missing":
+            msg = "missing (required)"
+        msg = msg.removeprefix("Value error, ")
+        msgs.append(f"{_loc(loc)}: {msg}")
+    return list(dict.fromkeys(msgs))
+
+
+def _resolve(base: Path, p: Path) -> Path:
+    p = p.expanduser()
+    return p if p.is_absolute() else (base / p).resolve()
+
+
+def parse_config(doc: dict[str, Any], base_dir: Path | None = None) -> DaemonConfig:
+    """Validate a parsed TOML document; `ConfigError` lists every mistake."""
+    try:
+        cfg = DaemonConfig.model_validate(doc)
+    except ValidationError as exc:
+        raise ConfigError(_messages(exc)) from None
+    if base_dir is None:
+        return cfg
+    cams = []
+    for c in cfg.cameras:
+        update: dict[str, Any] = {"calibration": _resolve(base_dir, c.calibration)}
+        if isinstance(c.source, str) and _is_relative_file(c.source):
+            update["source"] = str(_resolve(base_dir, Path(c.source)))
+        cams.append(c.model_copy(update=update))
+    storage = cfg.storage.model_copy(update={"database": _resolve(base_dir, cfg.storage.database)})
+    api = cfg.api.model_copy(update={"token_file": _resolve(base_dir, cfg.api.token_file)})
+    return cfg.model_copy(update={"cameras": cams, "storage": storage, "api": api})
+
+
+def _is_stream(source: str | int) -> bool:
+    return isinstance(source, str) and "://" in source
+
+
+def _is_relative_file(source: str) -> bool:
+    return not _is_stream(source) and not source.isdigit() and not Path(source).is_absolute()
+
+
+def load_cameras(cfg: DaemonConfig) -> list[Camera]:
+    """The calibrated camera of each ``[[cameras]]`` entry, in config order."""
+    errors: list[str] = []
+    cameras: list[Camera] = []
+    for i, c in enumerate(cfg.cameras):
+        key = f"cameras[{i}].calibration"
+        try:
+            doc = tomllib.loads(c.calibration.read_text())
+            cams = parse_calibration(doc)
+        except OSError as exc:
+            errors.append(f"{key}: cannot read {c.calibration}: {exc.strerror or exc}")
+            continue
+        except tomllib.TOMLDecodeError as exc:
+            errors.append(f"{key}: {c.calibration} is not valid TOML: {exc}")
+            continue
+        except CalibrationError as exc:
+            errors.append(f"{key}: {c.calibration}: {exc}")
+            continue
+        if c.calibration_table is None:
+            cameras.append(cams[0])
+            continue
+        match = [cam for cam in cams if cam.table == c.calibration_table]
+        if not match:
+            tables = ", ".join(cam.table for cam in cams)
+            errors.append(
+                f"cameras[{i}].calibration_table: no table {c.calibration_table!r} in "
+                f"{c.calibration} (it has: {tables})"
+            )
+            continue
+        cameras.append(match[0])
+    if errors:
+        raise ConfigError(errors)
+    return cameras
+
+
+def config_path(arg: str | os.PathLike[str] | None) -> Path:
+    """``--config`` if given, else ``$GAITWATCH_CONFIG``, else the system default."""
+    if arg:
+        return Path(arg)
+    env = os.environ.get(CONFIG_ENV)
+    return Path(env) if env else DEFAULT_CONFIG_PATH
+
+
+def load_config(path: str | os.PathLike[str] | None = None) -> RuntimeConfig:
+    """Read, validate and derive the whole configuration; `ConfigError` on any mistake."""
+    p = config_path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(
+            [
+                f"config file {p}: cannot read it ({exc.strerror or exc}); pass --config FILE "
+                f"or set {CONFIG_ENV}"
+            ]
+        ) from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError([f"config file {p}: not valid TOML: {exc}"]) from None
+    cfg = parse_config(doc, base_dir=p.resolve().parent)
+    return runtime(cfg, path=p)
+
+
+def runtime(cfg: DaemonConfig, path: Path | None = None) -> RuntimeConfig:
+    """Derive the runtime values and check what needs more than one key."""
+    cameras = load_cameras(cfg)
+    cfg.segmentation.params()
+    return RuntimeConfig(config=cfg, cameras=cameras, path=path)

@@ -1,0 +1,264 @@
+"""Walking-episode detection from silhouettes and their floor point.
+
+Each synchronised frame set gives, per camera, a person mask and its foot
+pixel; the foot pixel goes through the calibration (``Camera.floor_point``)
+to a position on the floor (the mean over the cameras that see the person).
+An episode:
+
+- **starts** when, within ``start_window_s``, the floor point has moved at
+  least ``min_distance_m`` at a mean speed of at least ``min_speed_mps``;
+  the frames of that window (plus ``pre_roll_s``) are its first frames;
+- **ends** when the person has been slower than ``stop_speed_mps`` for
+  ``stop_after_s`` (stopped; the standing frames are cut off) or unseen for
+  ``lost_after_s`` (left); the two speed thresholds give the hysteresis;
+- is **split** when it reaches ``max_duration_s`` or its silhouettes reach
+  ``max_memory_mb``, and goes on as a new episode.
+
+Silhouettes are held bit-packed (1 bit per pixel) in memory only, and only
+for the frames of an episode and a short pre-roll ring; nothing is written.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.daemon.config import EpisodeConfig
+from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.silhouette import SilhouetteInfo
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class Observation:
+    """One synchronised frame set after segmentation."""
+
+    t: float  # seconds (epoch)
+    masks: list[NDArray[np.uint8]] = field(repr=False)  # bit-packed mask per camera
+    floor: NDArray[np.float64] | None  # (3,) floor point, None when nobody is seen
+
+    @property
+    def nbytes(self) -> int:
+        return sum(m.nbytes for m in self.masks)
+
+
+@dataclass
+class Episode:
+    """The silhouettes of one walk, ready for a tracker worker.
+
+    ``masks`` is ``(T, C, n)`` uint8: frame, camera, ``np.packbits`` of the
+    camera's ``(H, W)`` bool mask (unpack with `unpack`).
+    """
+
+    cameras: list[str]
+    sizes: list[tuple[int, int]]  # (width, height) per camera
+    times: NDArray[np.float64]  # (T,) seconds
+    masks: list[list[NDArray[np.uint8]]] = field(repr=False)
+    end_reason: str  # "stopped", "left", "split", "ended" (source finished), "shutdown"
+    distance_m: float = 0.0
+    id: int = 0  # assigned by the detector, unique within a run
+
+    @property
+    def start(self) -> float:
+        return float(self.times[0])
+
+    @property
+    def end(self) -> float:
+        return float(self.times[-1])
+
+    @property
+    def duration_s(self) -> float:
+        return self.end - self.start
+
+    @property
+    def frames(self) -> int:
+        return int(self.times.size)
+
+    @property
+    def fps(self) -> float:
+        if self.times.size < 2:
+            return 0.0
+        return float(1.0 / np.median(np.diff(self.times)))
+
+    @property
+    def nbytes(self) -> int:
+        return sum(m.nbytes for frame in self.masks for m in frame)
+
+    def unpack(self, i: int) -> list[NDArray[np.bool_]]:
+        """The full-resolution bool masks of frame i, one per camera."""
+        out = []
+        for packed, (w, h) in zip(self.masks[i], self.sizes, strict=True):
+            out.append(np.unpackbits(packed, count=w * h).reshape(h, w).astype(bool))
+        return out
+
+
+def pack(mask: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """1 bit per pixel: a 640x480 mask takes 38 kB."""
+    return np.packbits(mask.reshape(-1))
+
+
+def floor_position(
+    cameras: list[Camera], infos: list[SilhouetteInfo | None]
+) -> NDArray[np.float64] | None:
+    """Mean floor point (3,) of the foot pixels of the cameras that see the person."""
+    pts = []
+    for cam, info in zip(cameras, infos, strict=True):
+        if info is None:
+            continue
+        # the foot pixel was measured on the frame; rescale if the calibration has another size
+        sx = cam.size[0] / info.frame_size[0]
+        sy = cam.size[1] / info.frame_size[1]
+        p = cam.floor_point(np.array([info.foot[0] * sx, info.foot[1] * sy]))
+        if np.all(np.isfinite(p)):
+            pts.append(p)
+    if not pts:
+        return None
+    return np.mean(pts, axis=0)
+
+
+class EpisodeDetector:
+    """The start/stop state machine over observations of one camera set.
+
+    Call `update` per frame set; it returns the episodes that finished on
+    that frame (usually none). `flush` ends the current one (file ended,
+    shutdown).
+    """
+
+    def __init__(
+        self,
+        cameras: list[Camera],
+        config: EpisodeConfig,
+        *,
+        frame_sizes: list[tuple[int, int]] | None = None,
+    ) -> None:
+        self.cameras = cameras
+        self.config = config
+        self.sizes = frame_sizes or [c.size for c in cameras]
+        self.active: list[Observation] | None = None
+        self._pre: deque[Observation] = deque()
+        self._last_seen: float | None = None
+        self._next_id = 1
+        self.episodes_started = 0
+
+    # -- the per-frame step ------------------------------------------------------------------
+
+    def update(
+        self, t: float, masks: list[NDArray[np.bool_]], infos: list[SilhouetteInfo | None]
+    ) -> list[Episode]:
+        cfg = self.config
+        floor = floor_position(self.cameras, infos)
+        seen = any(i is not None for i in infos)
+        obs = Observation(t, [pack(m) for m in masks], floor)
+        if seen:
+            self._last_seen = t
+        done: list[Episode] = []
+        if self.active is None:
+            self._pre.append(obs)
+            horizon = cfg.start_window_s + cfg.pre_roll_s
+            while self._pre and self._pre[0].t < t - horizon:
+                self._pre.popleft()
+            start = self._walking_start(t)
+            if start is not None:
+                keep_from = start - cfg.pre_roll_s
+                self.active = [o for o in self._pre if o.t >= keep_from]
+                self._pre.clear()
+                self.episodes_started += 1
+                logger.info("episode started (%d frames of run-up)", len(self.active))
+            return done
+        self.active.append(obs)
+        if self._last_seen is None or t - self._last_seen >= cfg.lost_after_s:
+            done += self._finish("left", cut_after=self._last_seen)
+        elif self._stopped(t):
+            done += self._finish("stopped", cut_after=t - cfg.stop_after_s)
+        elif (
+            self.active[-1].t - self.active[0].t >= cfg.max_duration_s
+            or sum(o.nbytes for o in self.active) >= cfg.max_memory_mb * 1024 * 1024
+        ):
+            done += self._finish("split", cut_after=None, keep_going=True)
+        return done
+
+    def flush(self, reason: str) -> list[Episode]:
+        """End the current episode now (the source ended or the daemon stops)."""
+        self._pre.clear()
+        if self.active is None:
+            return []
+        return self._finish(reason, cut_after=None)
+
+    @property
+    def in_episode(self) -> bool:
+        return self.active is not None
+
+    @property
+    def held_bytes(self) -> int:
+        return sum(o.nbytes for o in (self.active or [])) + sum(o.nbytes for o in self._pre)
+
+    # -- rules -------------------------------------------------------------------------------
+
+    def _track(
+        self, obs: list[Observation] | deque[Observation], since: float
+    ) -> list[Observation]:
+        return [o for o in obs if o.t >= since and o.floor is not None]
+
+    def _walking_start(self, t: float) -> float | None:
+        """Start time of a walk seen in the last start window, or None."""
+        cfg = self.config
+        pts = self._track(self._pre, t - cfg.start_window_s)
+        if len(pts) < 3:
+            return None
+        for first in pts[:-2]:  # the earliest start that satisfies both rules
+            dt = pts[-1].t - first.t
+            if dt <= 0:
+                break
+            assert first.floor is not None and pts[-1].floor is not None
+            dist = float(np.linalg.norm((pts[-1].floor - first.floor)[:2]))
+            if dist >= cfg.min_distance_m and dist / dt >= cfg.min_speed_mps:
+                return first.t
+        return None
+
+    def _stopped(self, t: float) -> bool:
+        cfg = self.config
+        assert self.active is not None
+        if t - self.active[0].t < cfg.stop_after_s:
+            return False
+        pts = self._track(self.active, t - cfg.stop_after_s)
+        if len(pts) < 2:
+            return False
+        dt = pts[-1].t - pts[0].t
+        if dt < 0.8 * cfg.stop_after_s:
+            return False
+        assert pts[0].floor is not None and pts[-1].floor is not None
+        dist = float(np.linalg.norm((pts[-1].floor - pts[0].floor)[:2]))
+        return dist / dt < cfg.stop_speed_mps
+
+    def _finish(
+        self, reason: str, cut_after: float | None, keep_going: bool = False
+    ) -> list[Episode]:
+        assert self.active is not None
+        frames = self.active
+        if cut_after is not None:
+            frames = [o for o in frames if o.t <= cut_after] or frames[:1]
+        self.active = [] if keep_going else None
+        tracked = [o.floor for o in frames if o.floor is not None]
+        dist = 0.0
+        if len(tracked) >= 2:
+            steps = np.diff(np.array(tracked)[:, :2], axis=0)
+            dist = float(np.linalg.norm(steps, axis=1).sum())
+        ep = Episode(
+            cameras=[c.name for c in self.cameras],
+            sizes=list(self.sizes),
+            times=np.array([o.t for o in frames]),
+            masks=[o.masks for o in frames],
+            end_reason=reason,
+            distance_m=dist,
+            id=self._next_id,
+        )
+        self._next_id += 1
+        logger.info(
+            "episode %d ended (%s): %d frames, %.1f s", ep.id, reason, ep.frames, ep.duration_s
+        )
+        return [ep]
