@@ -1,0 +1,207 @@
+"""The span rasteriser against the pixel-by-pixel reference, and the bit-packed overlap counts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gaitwatch.tracker.body_model import BodyModel
+from gaitwatch.tracker.render import (
+    PackedSilhouette,
+    overlap_counts,
+    project_capsules,
+    reference_mask,
+    render_mask,
+)
+from gaitwatch.tracker.scene_setups import side_view
+
+W, H = 150, 110  # deliberately not a multiple of 64 wide: rows of 3 words, the last partial
+
+
+def _random_capsules(
+    rng: np.random.Generator, n: int, c: int, w: int = W, h: int = H
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """n particles of c capsules, some reaching outside the image. Shapes (n,c,2)x2, (n,c)x2."""
+    a = np.stack([rng.uniform(-40, w + 40, (n, c)), rng.uniform(-40, h + 40, (n, c))], axis=-1)
+    b = a + rng.normal(0.0, 30.0, (n, c, 2))
+    ra = rng.uniform(0.3, 25.0, (n, c))
+    rb = rng.uniform(0.3, 25.0, (n, c))
+    return a, b, ra, rb
+
+
+def _oracle(a: np.ndarray, b: np.ndarray, ra: float, rb: float, size: tuple[int, int]):  # type: ignore[no-untyped-def]
+    """Signed margin of each pixel centre to the hull of two discs, as a union of swept discs.
+
+    The convex hull of two discs is the union of the discs interpolated between
+    them, c(t) = a + t (b - a), r(t) = ra + t (rb - ra); the margin is
+    min_t |p - c(t)| - r(t), sampled densely in t (an independent construction).
+    """
+    w, h = size
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
+    best = np.full((h, w), np.inf)
+    for t in np.linspace(0.0, 1.0, 2001):
+        cx, cy = a + t * (b - a)
+        r = ra + t * (rb - ra)
+        best = np.minimum(best, np.hypot(xs - cx, ys - cy) - r)
+    return best
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
+def test_render_mask_equals_reference_on_random_capsules(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    a, b, ra, rb = _random_capsules(rng, 4, 12)
+    for n in range(4):
+        got = render_mask(a, b, ra, rb, (W, H), n=n)
+        ref = reference_mask(a[n], b[n], ra[n], rb[n], (W, H))
+        assert got.shape == (H, W) and got.dtype == np.bool_
+        assert ref.any()
+        np.testing.assert_array_equal(got, ref)
+
+
+DEGENERATE = {
+    # one disc inside the other (the hull is the larger disc), both ways round
+    "nested": ([60.3, 50.2], [63.1, 52.7], 20.0, 5.0),
+    "nested_reversed": ([60.3, 50.2], [63.1, 52.7], 5.0, 20.0),
+    "internally_tangent": ([60.0, 50.0], [70.0, 50.0], 20.0, 10.0),
+    "zero_length": ([60.3, 50.2], [60.3, 50.2], 12.5, 7.0),
+    "zero_length_integer": ([60.0, 50.0], [60.0, 50.0], 10.0, 10.0),
+    "horizontal_integer": ([20.0, 50.0], [100.0, 50.0], 8.0, 8.0),
+    "vertical_integer": ([50.0, 10.0], [50.0, 80.0], 6.0, 3.0),
+    "diagonal_integer": ([10.0, 10.0], [80.0, 80.0], 6.0, 6.0),
+    "crossing_the_image": ([-30.0, -20.0], [200.0, 150.0], 9.0, 15.0),
+    "covering_the_image": ([65.0, 48.0], [66.0, 49.0], 500.0, 400.0),
+    "thin_across_word_boundary": ([63.5, 20.2], [64.5, 80.2], 0.6, 0.6),
+    "sub_pixel": ([30.2, 48.3], [66.1, 49.9], 0.2, 0.3),
+}
+
+
+@pytest.mark.parametrize("case", sorted(DEGENERATE))
+def test_render_mask_equals_reference_on_degenerate_capsules(case: str) -> None:
+    pa, pb, r1, r2 = DEGENERATE[case]
+    a, b = np.array([[pa]]), np.array([[pb]])
+    ra, rb = np.array([[r1]]), np.array([[r2]])
+    got = render_mask(a, b, ra, rb, (W, H))
+    ref = reference_mask(a[0], b[0], ra[0], rb[0], (W, H))
+    np.testing.assert_array_equal(got, ref)
+    if case == "covering_the_image":
+        assert got.all()
+    if case.startswith("nested") or case.startswith("zero_length"):
+        # the hull is the larger disc
+        ys, xs = np.mgrid[0:H, 0:W]
+        big = np.argmax([r1, r2])
+        cx, cy = (pa, pb)[big]
+        r = max(r1, r2)
+        np.testing.assert_array_equal(got, (xs - cx) ** 2 + (ys - cy) ** 2 <= r * r)
+
+
+def test_invisible_capsules_draw_nothing() -> None:
+    a = np.array([[[np.nan, 40.0], [-300.0, -20.0], [30.0, 48.0], [30.0, 48.0]]])
+    b = np.array([[[66.0, 49.0], [-200.0, -50.0], [66.0, 49.0], [66.0, 49.0]]])
+    ra = np.array([[5.0, 9.0, 0.0, -3.0]])
+    rb = np.array([[4.0, 15.0, 4.0, 4.0]])
+    assert not render_mask(a, b, ra, rb, (W, H)).any()
+    assert not reference_mask(a[0], b[0], ra[0], rb[0], (W, H)).any()
+
+
+def test_reference_mask_is_the_hull_of_two_discs() -> None:
+    """Check the reference itself against an independent construction (swept discs)."""
+    rng = np.random.default_rng(7)
+    size = (90, 70)
+    for _ in range(6):
+        a = rng.uniform(5, 85, 2)
+        b = a + rng.normal(0, 25, 2)
+        r1, r2 = rng.uniform(1.0, 15.0, 2)
+        margin = _oracle(a, b, r1, r2, size)
+        ref = reference_mask(a[None], b[None], np.array([r1]), np.array([r2]), size)
+        sure = np.abs(margin) > 0.05  # sampling in t is exact to ~0.02 px here
+        np.testing.assert_array_equal(ref[sure], margin[sure] <= 0)
+
+
+def _silhouette(rng: np.random.Generator, w: int, h: int) -> np.ndarray:
+    """A blobby person-sized mask: a few random capsules near the image centre, with holes."""
+    a = np.stack([rng.uniform(0.3 * w, 0.7 * w, 6), rng.uniform(0.2 * h, 0.8 * h, 6)], 1)
+    b = a + rng.normal(0, 12, (6, 2))
+    mask = reference_mask(a, b, rng.uniform(3, 12, 6), rng.uniform(3, 12, 6), (w, h))
+    mask &= rng.random((h, w)) > 0.05
+    return mask
+
+
+@pytest.mark.parametrize(("w", "h", "margin"), [(150, 110, 0.5), (333, 200, 0.3), (64, 64, 2.0)])
+def test_overlap_counts_equal_numpy_counts_in_the_roi(w: int, h: int, margin: float) -> None:
+    rng = np.random.default_rng(w + h)
+    mask = _silhouette(rng, w, h)
+    sil = PackedSilhouette(mask, margin)
+    x0, y0, rw, rh = sil.roi
+    assert sil.area == mask.sum()
+    # the ROI holds the whole silhouette
+    assert mask[y0 : y0 + rh, x0 : x0 + rw].sum() == mask.sum()
+    a, b, ra, rb = _random_capsules(rng, 40, 17, w, h)
+    nc, ns, nm = overlap_counts(sil, a, b, ra, rb)
+    assert nc.shape == ns.shape == nm.shape == (40,)
+    for n in range(40):
+        model = reference_mask(a[n], b[n], ra[n], rb[n], (w, h))[y0 : y0 + rh, x0 : x0 + rw]
+        sub = mask[y0 : y0 + rh, x0 : x0 + rw]
+        exp_nc = int((model & sub).sum())
+        assert nc[n] == exp_nc
+        assert ns[n] == int(mask.sum()) - exp_nc
+        assert nm[n] == int((model & ~sub).sum())
+    # one by one gives the same as the batch
+    for n in (0, 17, 39):
+        one = overlap_counts(sil, a[n : n + 1], b[n : n + 1], ra[n : n + 1], rb[n : n + 1])
+        assert (one[0][0], one[1][0], one[2][0]) == (nc[n], ns[n], nm[n])
+
+
+def test_overlap_counts_of_a_silhouette_with_itself() -> None:
+    """A mask made by the renderer and measured against its own particle: Ns = Nm = 0."""
+    rng = np.random.default_rng(31)
+    a, b, ra, rb = _random_capsules(rng, 3, 10)
+    a = np.clip(a, 30, 120)  # keep them inside the image so nothing is cut off
+    b = np.clip(b, 30, 80)
+    mask = render_mask(a, b, ra, rb, (W, H), n=1)
+    sil = PackedSilhouette(mask)
+    nc, ns, nm = overlap_counts(sil, a, b, ra, rb)
+    assert (nc[1], ns[1], nm[1]) == (mask.sum(), 0, 0)
+    assert nc[0] < mask.sum() and nc[2] < mask.sum()
+
+
+def test_packed_silhouette_bits_and_empty_mask() -> None:
+    rng = np.random.default_rng(32)
+    mask = _silhouette(rng, 200, 120)
+    sil = PackedSilhouette(mask, margin=0.25)
+    x0, y0, rw, rh = sil.roi
+    ys, xs = np.nonzero(mask)
+    pad = int(np.ceil(0.25 * (ys.max() - ys.min() + 1)))
+    assert (x0, y0) == (max(0, xs.min() - pad), max(0, ys.min() - pad))
+    assert x0 + rw - 1 == min(199, xs.max() + pad) and y0 + rh - 1 == min(119, ys.max() + pad)
+    bits = np.unpackbits(sil.bits.view(np.uint8), axis=1, bitorder="little")
+    np.testing.assert_array_equal(bits[:, :rw].astype(bool), mask[y0 : y0 + rh, x0 : x0 + rw])
+    assert not bits[:, rw:].any()
+    empty = PackedSilhouette(np.zeros((50, 70), bool))
+    assert empty.roi == (0, 0, 70, 50) and empty.area == 0
+    a, b, ra, rb = _random_capsules(rng, 5, 4, 70, 50)
+    nc, ns, nm = overlap_counts(empty, a, b, ra, rb)
+    assert np.all(nc == 0) and np.all(ns == 0)
+    for n in range(5):
+        assert nm[n] == reference_mask(a[n], b[n], ra[n], rb[n], (70, 50)).sum()
+
+
+def test_project_capsules_radii_and_centres() -> None:
+    model = BodyModel(1.72)
+    cam = side_view()
+    q = model.neutral()
+    A, B, rA, rB = model.capsules(q[None, :])
+    a, b, ra, rb = project_capsules(cam, A, B, rA, rB)
+    assert a.shape == b.shape == (1, 17, 2) and ra.shape == rb.shape == (1, 17)
+    np.testing.assert_allclose(a, cam.project(A))
+    f = 0.5 * (cam.K[0, 0] + cam.K[1, 1])
+    np.testing.assert_allclose(ra, f * rA / cam.depth(A))
+    np.testing.assert_allclose(rb, f * rB / cam.depth(B))
+    # the projected person is about 68 % of the image tall (side_view's design)
+    mask = render_mask(a, b, ra, rb, cam.size)
+    rows = np.flatnonzero(mask.any(axis=1))
+    assert 0.6 * 480 < rows[-1] - rows[0] < 0.8 * 480
+    # a capsule behind the camera gets NaN centres and is not drawn
+    behind = np.repeat(cam.center[None, None, :] - 2.0 * cam.R[2], 17, axis=1)
+    a2, _, _, _ = project_capsules(cam, behind, behind, rA, rB)
+    assert np.all(np.isnan(a2))
+    assert not render_mask(a2, a2, ra, rb, cam.size).any()
