@@ -257,8 +257,10 @@ def load_trial(
                 f"{p}: unknown format {suffix!r}; use an OpenSim .trc, a .bvh, a gaitkit "
                 "landmark .json or a gaitwatch analyze .json"
             )
-    except MocapError:
-        raise
+    except MocapError as exc:
+        if str(p) in str(exc):
+            raise
+        raise MocapError(f"{p}: {exc}") from exc
     except (ValueError, KeyError, IndexError, TypeError, UnicodeDecodeError) as exc:
         raise MocapError(
             f"{p}: cannot read it as {suffix} ({exc.__class__.__name__}: {exc})"
