@@ -346,3 +346,17 @@ def test_joint_index_names_the_point() -> None:
     assert joint_index("r_knee") == JOINTS.index("r_knee")
     with pytest.raises(ValueError, match="'r_kneee' is not a model point"):
         joint_index("r_kneee")
+
+
+def test_compiled_kinematics_equal_the_numpy_reference() -> None:
+    from gaitwatch.tracker.kinematics import EXTENDED_POINTS
+
+    rng = np.random.default_rng(26)
+    model = BodyModel(1.63)
+    Q = _random_configs(model, rng, 200)
+    Q[:5] = rng.normal(0.0, 300.0, (5, N_DOF))  # out of range too: kinematics do not clamp
+    ref = model.reference_frames(Q)
+    P = model.extended_points(Q)
+    assert P.shape == (200, len(EXTENDED_POINTS), 3)
+    for i, name in enumerate(EXTENDED_POINTS):
+        np.testing.assert_allclose(P[:, i], ref[name], atol=1e-12, err_msg=name)
