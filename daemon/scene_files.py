@@ -215,3 +215,86 @@ def demo_scene(
         params=walk.params,
         extra={"height_m": 1.72, "source": "normative_walk", "seed": seed},
     )
+
+
+SETUPS = ("side", "two")
+
+
+def mocap_scene_files(
+    trial_path: str | Path,
+    out_dir: str | Path,
+    *,
+    setup: str = "side",
+    fps: float = 20.0,
+    seconds: float | None = None,
+    seed: int = 0,
+    body: str = "default",
+    calibration_error: bool = False,
+    lead_in_s: float = 1.0,
+    size: tuple[int, int] = (640, 480),
+) -> ScenePaths:
+    """Render a motion-capture trial as a test scene and write it under `out_dir`.
+
+    The trial (`gaitwatch.tracker.mocap.load_trial`) is resampled to `fps`,
+    put on the walkway (`scene_setups.walkway_walk`: a treadmill walk gets its
+    belt displacement, `seconds` lengthens it by repeating gait cycles),
+    rendered 640x480 through the 'side' (`side_view`) or 'two' (`two_views`)
+    set-up after `lead_in_s` of empty room, and written by `write_scene`.
+
+    Parameters
+    ----------
+    body : {'default', 'heavy'}
+        The rendered body shape (`BodyShape`, `BodyShape.heavy`), scaled to the
+        trial's height.
+    calibration_error : bool
+        Write a calibration off by 0.5 deg and 10 mm per camera
+        (`scene_setups.perturb`) instead of the true one.
+    """
+    from gaitwatch.tracker.mocap import load_trial
+    from gaitwatch.tracker.scene import BodyShape, render_scene
+    from gaitwatch.tracker.scene_setups import (
+        estimate_height,
+        perturb,
+        side_view,
+        two_views,
+        walkway_walk,
+    )
+
+    if setup not in SETUPS:
+        raise ValueError(f"setup must be one of {SETUPS}, got {setup!r}")
+    if body not in ("default", "heavy"):
+        raise ValueError(f"body must be 'default' or 'heavy', got {body!r}")
+    trial = load_trial(trial_path)
+    height = estimate_height(trial.points)
+    points = walkway_walk(
+        trial.points,
+        trial.fps,
+        treadmill=trial.treadmill,
+        fps_out=fps,
+        seconds=seconds,
+        height_m=height,
+    )
+    rng = np.random.default_rng(seed)
+    cams = (
+        [side_view(size, person_height_m=height)]
+        if setup == "side"
+        else two_views(size, person_height_m=height)
+    )
+    shape = BodyShape.heavy(height) if body == "heavy" else BodyShape().scaled(height)
+    scene = render_scene(points, cams, rng=rng, body=shape, lead_in_frames=round(lead_in_s * fps))
+    told = [perturb(c, rng) for c in cams] if calibration_error else None
+    return write_scene(
+        scene,
+        out_dir,
+        fps=fps,
+        calibration=told,
+        extra={
+            "source": Path(trial_path).name,
+            "treadmill": bool(trial.treadmill),
+            "height_m": round(height, 4),
+            "setup": setup,
+            "seed": seed,
+            "body": body,
+            "calibration_error": calibration_error,
+        },
+    )

@@ -192,3 +192,46 @@ def test_written_scene_decodes_with_the_right_frames_calibration_and_truth(tmp_p
     assert np.all(np.isnan(truth["points"]["sacrum"][:4]))
     np.testing.assert_allclose(truth["events"]["r_heel_strike"], walk.events["r_heel_strike"] + 0.2)
     assert truth["params"]["cadence_spm"] == pytest.approx(walk.params["cadence_spm"])
+
+
+def test_treadmill_walk_is_put_on_the_walkway_at_its_belt_speed():
+    from gaitwatch.tracker.scene_setups import complete_points, walkway_walk
+
+    walk = simulate_walk(3.0, 60.0, heading_rad=0.4, rng=np.random.default_rng(12))
+    t = np.arange(180) / 60.0
+    heading = np.array([np.cos(0.4), np.sin(0.4), 0.0])
+    # the same walk on a treadmill: the body stays put, the belt carries the feet back
+    tread = {k: v - 1.2 * t[:, None] * heading for k, v in walk.points.items()}
+    # a trial without arms, heels or head, as many mocap files are
+    for name in ("head", "l_elbow", "r_elbow", "l_wrist", "r_wrist", "l_heel", "r_heel"):
+        tread[name] = np.full((180, 3), np.nan)
+    placed = walkway_walk(tread, 60.0, treadmill=True, fps_out=20.0, seconds=8.0)
+    assert all(p.shape == (160, 3) and np.all(np.isfinite(p)) for p in placed.values())
+    sac = placed["sacrum"]
+    tt = np.arange(160) / 20.0
+    assert np.polyfit(tt, sac[:, 0], 1)[0] == pytest.approx(1.2, rel=0.03)  # along +x
+    assert abs(np.mean(sac[:, 1])) < 1e-9 and np.ptp(sac[:, 1]) < 0.1
+    assert 0.5 * (sac[:, 0].min() + sac[:, 0].max()) == pytest.approx(0.0, abs=1e-9)
+    assert min(float(p[:, 2].min()) for p in placed.values()) >= -1e-9
+    # the completed points sit where a body has them
+    full = complete_points(walk.points)
+    assert np.all(full["head"][:, 2] > full["neck"][:, 2])
+    made = complete_points({k: v for k, v in tread.items() if np.all(np.isfinite(v))})
+    assert np.all(made["head"][:, 2] > made["neck"][:, 2] + 0.1)
+    assert np.all(np.linalg.norm(made["l_wrist"] - made["l_shoulder"], axis=1) > 0.25)
+    assert np.all(made["l_heel"][:, 2] < made["l_ankle"][:, 2])
+
+
+def test_mocap_scene_factory_renders_and_caches_a_treadmill_trial(shared_data):
+    from tests.utils.scenes import mocap_scene
+
+    paths, truth = mocap_scene("subject01_walk1", setup="side", seconds=5.0)
+    assert truth["treadmill"] is True and 1.6 < truth["height_m"] < 2.0
+    assert truth["points"]["sacrum"].shape == (20 + 100, 3)
+    sac = truth["points"]["sacrum"][20:]
+    assert np.ptp(sac[:, 0]) > 4.0  # walks across the view, off the treadmill
+    cap = cv2.VideoCapture(str(paths.videos[0]))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 120
+    cap.release()
+    again, _ = mocap_scene("subject01_walk1", setup="side", seconds=5.0)
+    assert again.directory == paths.directory

@@ -1,0 +1,1 @@
+"""Factories shared by the test suite (scenes rendered from motion capture)."""
