@@ -1,11 +1,13 @@
 """The FastAPI application factory: ``create_app(*, database, token, health, tz=None,
-baseline_weeks=4, recent_days=7) -> FastAPI``.
+baseline_weeks=4, recent_days=7, clock=None) -> FastAPI``.
 
 - ``database``: a `gaitwatch.storage.db.Database`; the API only reads it.
 - ``token``: the bearer token every ``/api/`` route requires (see `gaitwatch.api.token`).
 - ``health``: a callable returning the ``/health`` body (``status``, ``version``,
   ``cameras: [{name, state, fps}]``, ``queue_depth``, ``workers``), supplied by the daemon.
 - ``tz``: the person's time zone for local days and output times (default: the machine's).
+- ``baseline_weeks``, ``recent_days``: the windows of ``/api/v1/balance``.
+- ``clock``: returns the current aware time (default ``datetime.now``); for tests and demos.
 
 Routes (INTERFACES.md section 6): ``/health``; under ``/api/v1``: ``/episodes``,
 ``/episodes/{id}``, ``/summary``, ``/balance``, ``/reports/nightly``. Bad parameters get 422
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from datetime import tzinfo
+from datetime import datetime, tzinfo
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
@@ -73,6 +75,7 @@ def create_app(
     tz: tzinfo | None = None,
     baseline_weeks: int = 4,
     recent_days: int = 7,
+    clock: Callable[[], datetime] | None = None,
 ) -> FastAPI:
     """The REST API over ``database``, guarded by ``token``; see the module docstring."""
     if len(token) < 16:
@@ -88,6 +91,7 @@ def create_app(
         tz=tz or local_timezone(),
         baseline_weeks=baseline_weeks,
         recent_days=recent_days,
+        clock=clock,
     )
     app.state.health = health
     app.add_exception_handler(RequestValidationError, _validation_error)

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import hmac
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from datetime import tzinfo
+from datetime import datetime, tzinfo
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
@@ -24,6 +24,13 @@ class ApiSettings:
     tz: tzinfo
     baseline_weeks: int
     recent_days: int
+    clock: Callable[[], datetime] | None = None
+
+    def now(self) -> datetime:
+        """The current time in the person's zone (from ``clock`` when one was given)."""
+        return (self.clock() if self.clock is not None else datetime.now(self.tz)).astimezone(
+            self.tz
+        )
 
 
 def get_settings(request: Request) -> ApiSettings:

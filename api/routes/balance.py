@@ -6,7 +6,7 @@ the person's measured episodes of the ``baseline_weeks`` weeks (default 4) befor
 
 from __future__ import annotations
 
-from datetime import datetime, timedelta
+from datetime import timedelta
 
 from fastapi import APIRouter, HTTPException, status
 
@@ -32,7 +32,7 @@ def get_balance(session: SessionDep, settings: SettingsDep) -> dict:
             status.HTTP_503_SERVICE_UNAVAILABLE,
             detail="the balance indicator (gaitwatch.tracker.gait.balance) is not installed",
         ) from None
-    now = datetime.now(settings.tz)
+    now = settings.now()
     recent_start = now - timedelta(days=settings.recent_days)
     baseline_start = recent_start - timedelta(weeks=settings.baseline_weeks)
     recent = repository.measured_gait(session=session, start=recent_start, end=now)

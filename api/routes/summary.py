@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Annotated
 
 from fastapi import APIRouter, Query
@@ -24,5 +23,5 @@ def get_summary(
         int, Query(ge=1, le=MAX_DAYS, description="how many local days, today included")
     ] = 7,
 ) -> dict:
-    now = datetime.now(settings.tz)
+    now = settings.now()
     return {**summary(session=session, days=days, tz=settings.tz, today=now.date()), "as_of": now}
