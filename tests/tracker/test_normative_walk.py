@@ -75,6 +75,12 @@ def test_claimed_parameters_are_what_the_trajectories_show(kw):
         claimed = walk.events[f"{s}_heel_strike"]
         for k in landed:
             assert np.min(np.abs(claimed - t[k])) <= 1.01 / walk.fps
+        # and each foot leaves the floor within a frame of a claimed toe off
+        low = np.minimum(z, pts[f"{s}_toe"][:, 2])
+        left = np.flatnonzero((low[1:] > 1e-4) & (low[:-1] <= 1e-4)) + 1
+        assert left.size >= 3
+        for k in left:
+            assert np.min(np.abs(walk.events[f"{s}_toe_off"] - t[k])) <= 1.5 / walk.fps
     strikes.sort()
     times = np.array([x[0] for x in strikes])
     pos = np.array([x[2] for x in strikes])
