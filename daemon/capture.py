@@ -217,6 +217,7 @@ class CameraCapture(threading.Thread):
         self.pace = pace
         self.fps_hint = fps
         self.expected_size = expected_size
+        self._size_given = expected_size
         self.backoff = backoff
         self.clock = clock
         self.stop_event = threading.Event()
@@ -302,37 +303,39 @@ class CameraCapture(threading.Thread):
     def _read_until_failure(self) -> str:
         """Deliver frames until a read fails; returns 'stopped', 'ended' or an error text."""
         fps = self.source.fps() or self.fps_hint or 20.0
+        self.expected_size = self._size_given  # a reopened camera may come back at another size
         t0 = self.clock()
         start_mono = time.monotonic()
         index = 0
-        bad_run = 0
+        bad_run = 0  # failed reads since the last good frame
+        invalid_run = 0  # decoded frames of the wrong shape in a row
         got_any = False
         last_t: float | None = None
         while not self.stop_event.is_set():
             ok, image = self.source.read()
             if not ok or image is None:
-                if (
-                    not self.source.live
-                    and self.source.remaining()
-                    and bad_run < self.MAX_CORRUPT_RUN
-                ):
+                more = not self.source.live and self.source.remaining()
+                if more and bad_run < self.MAX_CORRUPT_RUN:
+                    # counted as corrupt once a later frame decodes (else it was the end)
                     bad_run += 1
                     index += 1  # the undecodable frame still took its slot in the file's time
-                    with self._lock:
-                        self.stats.corrupt += 1
                     continue
                 if not self.source.live:
                     return "ended" if got_any else "the file holds no decodable frame"
                 return "read failed"
             if not self._valid(image):
-                bad_run += 1
                 index += 1
+                invalid_run += 1
                 with self._lock:
                     self.stats.corrupt += 1
-                if bad_run >= self.MAX_CORRUPT_RUN and self.source.live:
+                if invalid_run >= self.MAX_CORRUPT_RUN and self.source.live:
                     return "frames keep arriving corrupt"
                 continue
-            bad_run = 0
+            invalid_run = 0
+            if bad_run:
+                with self._lock:
+                    self.stats.corrupt += bad_run
+                bad_run = 0
             if self.source.live:
                 t = self.clock()
             else:
@@ -361,11 +364,13 @@ class CameraCapture(threading.Thread):
         return "stopped"
 
     def _valid(self, image: NDArray[np.uint8]) -> bool:
+        """A BGR uint8 frame of the stream's size (the first frame's, unless expected_size)."""
         if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3 or image.size == 0:
             return False
-        if self.expected_size is not None:
-            return (image.shape[1], image.shape[0]) == tuple(self.expected_size)
-        return True
+        size = (image.shape[1], image.shape[0])
+        if self.expected_size is None:
+            self.expected_size = size
+        return size == tuple(self.expected_size)
 
 
 class FramePairer:

@@ -170,15 +170,15 @@ class EpisodeDetector:
                 self.episodes_started += 1
                 logger.info("episode started (%d frames of run-up)", len(self.active))
             return done
+        budget = cfg.max_memory_mb * 1024 * 1024
+        if self.active and sum(o.nbytes for o in self.active) + obs.nbytes > budget:
+            done += self._finish("split", cut_after=None, keep_going=True)
         self.active.append(obs)
         if self._last_seen is None or t - self._last_seen >= cfg.lost_after_s:
             done += self._finish("left", cut_after=self._last_seen)
         elif self._stopped(t):
             done += self._finish("stopped", cut_after=t - cfg.stop_after_s)
-        elif (
-            self.active[-1].t - self.active[0].t >= cfg.max_duration_s
-            or sum(o.nbytes for o in self.active) >= cfg.max_memory_mb * 1024 * 1024
-        ):
+        elif self.active[-1].t - self.active[0].t >= cfg.max_duration_s:
             done += self._finish("split", cut_after=None, keep_going=True)
         return done
 

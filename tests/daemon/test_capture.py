@@ -1,0 +1,156 @@
+"""Capture threads on real video files and sources that fail; frame queue and pairing."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+from daemon_scene import write_walk_video
+
+from gaitwatch.daemon.capture import (
+    ENDED,
+    ERROR,
+    RECONNECTING,
+    CameraCapture,
+    Frame,
+    FramePairer,
+    FrameQueue,
+    OpenCVSource,
+    source_kind,
+)
+
+
+def _drain(cap: CameraCapture, q: FrameQueue, timeout: float = 20.0) -> list[Frame]:
+    """Collect frames until the capture thread ends."""
+    out: list[Frame] = []
+    cap.start()
+    while cap.is_alive() or len(q):
+        f = q.get(timeout=0.05)
+        if f is not None:
+            out.append(f)
+    cap.join(timeout)
+    return out
+
+
+@pytest.fixture(scope="module")
+def walk_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    video, _, _ = write_walk_video(tmp_path_factory.mktemp("cap"), seconds=2.0, fps=20.0)
+    return video
+
+
+def test_source_kinds() -> None:
+    assert source_kind(0) == "device" and source_kind("2") == "device"
+    assert source_kind("/dev/video0") == "device"
+    assert source_kind("rtsp://127.0.0.1:8554/cam") == "stream"
+    assert source_kind("http://127.0.0.1/mjpg") == "stream"
+    assert source_kind("/tmp/walk.mp4") == "file"
+
+
+def test_file_replay_delivers_every_frame_then_ends(walk_video: Path) -> None:
+    q = FrameQueue(2)  # smaller than the file: an unpaced replay must wait, not drop
+    cap = CameraCapture(
+        0, "hall", OpenCVSource(str(walk_video)), q, pace=False, clock=lambda: 1000.0
+    )
+    frames = _drain(cap, q)
+    assert [f.index for f in frames] == list(range(40))
+    assert frames[0].image.shape == (240, 320, 3)
+    # media time: frame i at t0 + i / fps whatever the replay speed
+    assert np.allclose([f.t for f in frames], 1000.0 + np.arange(40) / 20.0)
+    st = cap.status()
+    assert st["state"] == ENDED and st["frames"] == 40 and st["dropped"] == 0
+    assert st["fps"] == pytest.approx(20.0)
+
+
+def test_paced_replay_drops_oldest_when_nobody_reads(walk_video: Path) -> None:
+    # paced files and live sources never wait for the reader: the oldest frame goes
+    q2 = FrameQueue(3)
+    paced = CameraCapture(0, "hall", OpenCVSource(str(walk_video)), q2, pace=True)
+    paced.start()
+    paced.join(10)
+    assert paced.status()["state"] == ENDED
+    assert len(q2) == 3 and q2.dropped == 37
+    assert [f.index for f in (q2.get(), q2.get(), q2.get())] == [37, 38, 39]
+
+
+def test_corrupt_frames_are_skipped_and_counted(walk_video: Path, tmp_path: Path) -> None:
+    data = bytearray(walk_video.read_bytes())
+    starts = [i for i in range(len(data) - 1) if data[i] == 0xFF and data[i + 1] == 0xD8]
+    assert len(starts) >= 40
+    for k in (10, 11, 12):  # wipe the JPEG headers of three frames in the middle
+        data[starts[k] : starts[k] + 700] = bytes(700)
+    bad = tmp_path / "corrupt.avi"
+    bad.write_bytes(bytes(data))
+    q = FrameQueue(64)
+    cap = CameraCapture(0, "hall", OpenCVSource(str(bad)), q, pace=False)
+    frames = _drain(cap, q)
+    st = cap.status()
+    assert st["state"] == ENDED
+    assert st["corrupt"] == 3 and st["frames"] == 37 == len(frames)
+    # the undecodable frames kept their time slots
+    assert [f.index for f in frames][9:11] == [9, 13]
+
+
+def test_missing_file_is_an_error(tmp_path: Path) -> None:
+    q = FrameQueue(4)
+    cap = CameraCapture(0, "hall", OpenCVSource(str(tmp_path / "nope.mp4")), q)
+    _drain(cap, q)
+    st = cap.status()
+    assert st["state"] == ERROR and "cannot open" in st["error"]
+
+
+def test_file_that_is_not_a_video_is_an_error(tmp_path: Path) -> None:
+    junk = tmp_path / "notes.mp4"
+    junk.write_text("this is not a video\n" * 100)
+    q = FrameQueue(4)
+    cap = CameraCapture(0, "hall", OpenCVSource(str(junk)), q)
+    _drain(cap, q)
+    assert cap.status()["state"] == ERROR
+
+
+def test_live_source_that_fails_is_retried_with_backoff() -> None:
+    q = FrameQueue(4)
+    cap = CameraCapture(
+        0, "door", OpenCVSource("/dev/video-gaitwatch-absent"), q, backoff=(0.01, 0.04)
+    )
+    cap.start()
+    try:
+        done = threading.Event()
+        while not done.wait(0.02):
+            if cap.status()["reconnects"] >= 4:
+                break
+        st = cap.status()
+        assert st["state"] == RECONNECTING and st["reconnects"] >= 4
+        assert cap.is_alive()  # a live camera is never given up
+    finally:
+        cap.stop()
+        cap.join(5)
+    assert not cap.is_alive()
+
+
+def _frame(cam: int, i: int, t: float) -> Frame:
+    return Frame(cam, i, t, np.zeros((2, 2, 3), np.uint8))
+
+
+def test_queue_drops_oldest() -> None:
+    q = FrameQueue(2)
+    for i in range(5):
+        q.put(_frame(0, i, float(i)))
+    assert q.dropped == 3 and [q.get().index, q.get().index] == [3, 4]
+    assert q.get() is None
+
+
+def test_pairer_matches_frames_by_timestamp() -> None:
+    a, b = FrameQueue(10), FrameQueue(10)
+    for i in range(5):
+        a.put(_frame(0, i, 10.0 + 0.05 * i))
+    # camera b started one frame later and runs 4 ms behind
+    for i in range(4):
+        b.put(_frame(1, i, 10.05 + 0.05 * i + 0.004))
+    pairer = FramePairer([a, b], tolerance=0.02)
+    sets = []
+    while (s := pairer.next(timeout=0.05)) is not None:
+        sets.append(s)
+    assert [(s[0].index, s[1].index) for s in sets] == [(1, 0), (2, 1), (3, 2), (4, 3)]
+    assert pairer.unpaired == 1
