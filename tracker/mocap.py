@@ -507,14 +507,17 @@ def _load_trc_trial(
             pts.setdefault(f"{side}_heel", heel)
         if toe is not None:
             pts.setdefault(f"{side}_toe", toe)
-        if m[f"{side}_shoulder"] is not None:
-            pts.setdefault(f"{side}_shoulder", m[f"{side}_shoulder"])
+        shoulder = m[f"{side}_shoulder"]
+        if shoulder is not None:
+            pts.setdefault(f"{side}_shoulder", shoulder)
         for joint in ("elbow", "wrist"):
             lat, med = m[f"{side}_{joint}_lat"], m[f"{side}_{joint}_med"]
             if lat is not None and med is not None:
                 pts.setdefault(f"{side}_{joint}", 0.5 * (lat + med))
-            elif lat is not None or med is not None:
-                pts.setdefault(f"{side}_{joint}", lat if lat is not None else med)
+            elif lat is not None:
+                pts.setdefault(f"{side}_{joint}", lat)
+            elif med is not None:
+                pts.setdefault(f"{side}_{joint}", med)
     if "neck" not in pts:
         if m["c7"] is not None:
             pts["neck"] = m["c7"]

@@ -158,7 +158,7 @@ class BalanceAssessment:
 def _trusted(ep: Mapping[str, Any]) -> bool:
     """An episode without ``quality`` is trusted; one below `MIN_QUALITY` is not."""
     q = ep.get("quality")
-    return not (_finite(q) and float(q) < MIN_QUALITY)
+    return not (q is not None and _finite(q) and float(q) < MIN_QUALITY)
 
 
 def _values(episodes: Sequence[Mapping[str, Any]], key: str) -> list[float]:
@@ -321,7 +321,7 @@ def assess_balance(
             "and stride-time variability, from episodes of quality >= "
             f"{MIN_QUALITY})."
         )
-    thresholds = {
+    thresholds: dict[str, Any] = {
         c.key: {"good": c.good, "poor": c.poor,
                 "better": "higher" if c.higher_is_better else "lower",
                 "meaningful_change": c.meaningful_change, "weight": c.weight}
