@@ -102,3 +102,11 @@ def write_walk_video(
     calib = out_dir / f"{name}-calib.toml"
     calib.write_text(format_calibration([cam]))
     return video, calib, cam
+
+
+def sleepy_episode(episode: object, ctx: object) -> dict:
+    """A worker episode function for pool tests: sleeps ``ctx.tracker['sleep_s']`` seconds."""
+    import time
+
+    time.sleep(float(ctx.tracker.get("sleep_s", 0.0)))  # type: ignore[attr-defined]
+    return {"gait": {"duration_s": 1.0, "speed_mps": 1.1}, "steps": [], "strides": []}

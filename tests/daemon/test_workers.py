@@ -1,0 +1,134 @@
+"""The worker pool with real spawned processes: full-queue policy, hung and dead workers."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+from daemon_scene import sleepy_episode
+
+from gaitwatch.daemon.episodes import Episode
+from gaitwatch.daemon.workers import (
+    EpisodeResult,
+    WorkerContext,
+    WorkerPool,
+    step_row,
+    stride_row,
+)
+from gaitwatch.tracker.scene_setups import side_view
+
+CAM = side_view((32, 24), name="hallway")
+
+
+def _episode(i: int) -> Episode:
+    return Episode(
+        cameras=["hallway"], sizes=[(32, 24)], times=100.0 + np.arange(10) / 20.0,
+        masks=[[np.packbits(np.zeros(32 * 24, bool))] for _ in range(10)], end_reason="left", id=i,
+    )  # fmt: skip
+
+
+class Results:
+    def __init__(self) -> None:
+        self.items: list[EpisodeResult] = []
+        self.cond = threading.Condition()
+
+    def __call__(self, r: EpisodeResult) -> None:
+        with self.cond:
+            self.items.append(r)
+            self.cond.notify_all()
+
+    def wait(self, n: int, timeout: float = 60.0) -> list[EpisodeResult]:
+        with self.cond:
+            assert self.cond.wait_for(lambda: len(self.items) >= n, timeout), self.items
+            return list(self.items)
+
+
+def _pool(results: Results, sleep_s: float, **kw: float) -> WorkerPool:
+    ctx = WorkerContext(cameras=[CAM], height_m=1.7, tracker={"sleep_s": sleep_s})
+    return WorkerPool(ctx, results, episode_fn=sleepy_episode, **kw)  # type: ignore[arg-type]
+
+
+def test_full_queue_records_skipped_and_never_blocks() -> None:
+    results = Results()
+    pool = _pool(results, 0.0, count=1, queue_size=1)
+    pool.start()  # the worker needs a moment to start: both episodes meet a full queue
+    try:
+        t = time.monotonic()
+        assert pool.submit(_episode(1)) is True
+        assert pool.submit(_episode(2)) is False
+        assert time.monotonic() - t < 0.5  # submit returned at once
+        out = {r.episode_id: r for r in results.wait(2)}
+        assert out[2].status == "skipped" and "queue full" in (out[2].reason or "")
+        assert out[1].status == "measured" and out[1].gait["speed_mps"] == 1.1
+    finally:
+        pool.stop(timeout=5)
+
+
+def test_hung_worker_is_killed_replaced_and_its_episode_failed() -> None:
+    results = Results()
+    pool = _pool(results, 60.0, count=1, queue_size=2, episode_timeout_s=1.0)
+    pool.start()
+    try:
+        pool.submit(_episode(7))
+        (r,) = results.wait(1, timeout=30)
+        assert r.status == "failed" and "hung" in (r.reason or "")
+        deadline = time.monotonic() + 30
+        while pool.status()["alive"] < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        st = pool.status()
+        assert st["replaced"] == 1 and st["alive"] == 1 and st["failed"] == 1
+    finally:
+        pool.stop(timeout=0)
+
+
+def test_killed_worker_fails_its_episode_and_the_pool_goes_on() -> None:
+    results = Results()
+    pool = _pool(results, 30.0, count=1, queue_size=2)
+    pool.start()
+    try:
+        pool.submit(_episode(3))
+        deadline = time.monotonic() + 30
+        while not pool.busy_pids() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        (pid,) = pool.busy_pids()
+        os.kill(pid, signal.SIGKILL)
+        (r,) = results.wait(1)
+        assert r.status == "failed" and r.reason == "worker process died (exit code -9)"
+        deadline = time.monotonic() + 30
+        while pool.status()["alive"] < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert pool.status()["alive"] == 1 and pid not in pool.worker_pids()
+    finally:
+        pool.stop(timeout=0)
+
+
+def test_stop_interrupts_what_cannot_finish_in_time() -> None:
+    results = Results()
+    pool = _pool(results, 30.0, count=1, queue_size=4)
+    pool.start()
+    pool.submit(_episode(1))
+    pool.submit(_episode(2))
+    t = time.monotonic()
+    pool.stop(timeout=0.5)
+    assert time.monotonic() - t < 15
+    out = sorted(results.wait(2), key=lambda r: r.episode_id)
+    assert [r.status for r in out] == ["interrupted", "interrupted"]
+    assert pool.submit(_episode(3)) is False
+    assert results.wait(3)[-1].status == "interrupted"
+
+
+def test_gait_rows_become_storage_rows() -> None:
+    step = {"foot": "left", "bout": 0, "start_s": 0.5, "end_s": 1.02, "time_s": 0.52,
+            "length_m": 0.6, "width_m": 0.1}  # fmt: skip
+    assert step_row(step) == {
+        "side": "L", "heel_strike_s": 1.02, "toe_off_s": None, "time_s": 0.52,
+        "length_m": 0.6, "width_m": 0.1,
+    }  # fmt: skip
+    stride = {"foot": "right", "bout": 0, "start_s": 0.5, "end_s": 1.6, "time_s": 1.1,
+              "length_m": 1.3, "speed_mps": 1.2, "stance_pct": 61.0, "swing_pct": 39.0,
+              "double_support_pct": 22.0, "knee_rom_deg": 55.0, "hip_rom_deg": 40.0}  # fmt: skip
+    row = stride_row(stride)
+    assert row["side"] == "R" and row["speed_mps"] == 1.2 and "knee_rom_deg" not in row
