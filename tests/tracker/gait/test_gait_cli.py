@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from walker import synthetic_walk
 
+from gaitwatch.daemon.cli import main
 from gaitwatch.tracker.gait import PARAMETER_KEYS
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
@@ -18,12 +19,20 @@ MOCAP = REPO_ROOT.parent / "shared" / "data" / "mocap"
 
 
 def gaitwatch(*args: str) -> subprocess.CompletedProcess[str]:
+    """The real console command, in its own process."""
     return subprocess.run(
         [sys.executable, "-m", "gaitwatch.daemon", "gait", *args],
         capture_output=True,
         text=True,
         timeout=120,
     )
+
+
+def gaitwatch_here(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """The same entry point in this process (each new process costs seconds of imports)."""
+    rc = main(["gait", *args])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
 
 
 def _analyze_json(path: Path, fps: float = 25.0) -> dict:
@@ -59,37 +68,42 @@ def test_analyze_json(tmp_path: Path) -> None:
     assert out["episodes"][0]["gait"]["steps"] == out["gait"]["steps"]
 
 
-def test_errors_are_one_line_and_non_zero(tmp_path: Path) -> None:
-    r = gaitwatch(str(tmp_path / "absent.json"))
+def test_errors_are_one_line_and_non_zero(tmp_path: Path, capsys) -> None:
+    r = gaitwatch(str(tmp_path / "absent.json"))  # one real process
     assert r.returncode == 1 and "no such file" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and r.stdout == ""
     bad = tmp_path / "notes.txt"
     bad.write_text("hello")
-    r = gaitwatch(str(bad))
-    assert r.returncode == 1 and "unknown format" in r.stderr
+    rc, out, err = gaitwatch_here(capsys, str(bad))
+    assert rc == 1 and "unknown format" in err and out == ""
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"fps": 20, "frames": [')
+    rc, out, err = gaitwatch_here(capsys, str(broken))
+    assert rc == 1 and "not valid JSON" in err
     trc = tmp_path / "nopelvis.trc"
     trc.write_text(
         "PathFileType\t4\t(X/Y/Z)\tnopelvis.trc\n"
         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n100\t100\t2\t1\tmm\n"
         "Frame#\tTime\tR.Heel\t\t\n\t\tX1\tY1\tZ1\n\n1\t0\t1\t2\t3\n2\t0.01\t1\t2\t3\n"
     )
-    r = gaitwatch(str(trc))
-    assert r.returncode == 1
-    assert "R.ASIS" in r.stderr and "nopelvis.trc" in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
+    rc, out, err = gaitwatch_here(capsys, str(trc))
+    assert rc == 1
+    assert "R.ASIS" in err and "nopelvis.trc" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.shared_data
-def test_opensim_trc() -> None:
+def test_opensim_trc(capsys) -> None:
     trc = MOCAP / "subject01_walk1.trc"
     if not trc.is_file():
         pytest.skip(f"shared mocap data not found at {trc}")
-    r = gaitwatch(str(trc), "--indent", "0")
-    assert r.returncode == 0, r.stderr
-    out = json.loads(r.stdout)
+    rc, stdout, err = gaitwatch_here(capsys, str(trc), "--indent", "0")
+    assert rc == 0, err
+    out = json.loads(stdout)
     assert out["treadmill"] is True
     assert out["gait"]["speed_mps"] is None
     assert out["gait"]["cadence_spm"] == pytest.approx(97.0, abs=4.0)
-    belt = json.loads(gaitwatch(str(trc), "--belt-speed", "1.2").stdout)
+    rc, stdout, err = gaitwatch_here(capsys, str(trc), "--belt-speed", "1.2")
+    belt = json.loads(stdout)
     assert belt["gait"]["speed_mps"] == pytest.approx(1.2)
     assert np.isfinite(belt["gait"]["stride_length_m"])
