@@ -68,7 +68,7 @@ def write_video(path: Path, frames: np.ndarray, fps: float) -> None:
         same frame count and size.
     """
     T, h, w = frames.shape[:3]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), float(fps), (w, h))
     if not writer.isOpened():
         raise SceneWriteError(
             f"cv2.VideoWriter could not open {path} for mp4v; is the folder writable and"

@@ -699,7 +699,7 @@ def render_scene(
                 for k in np.argsort(-depth[j]):
                     _paint_part(img, mask, uv[k][j], parts[k].colour)
             if blur_sigma > 0:
-                img = cv2.GaussianBlur(img, (0, 0), blur_sigma)
+                img = np.asarray(cv2.GaussianBlur(img, (0, 0), blur_sigma), np.float32)
             gain = 1.0 + gain_jitter * rng.standard_normal()
             noise = cv2.LUT(rng.integers(0, 256, img.shape, dtype=np.uint8), _GAUSS_LUT)
             # frame = gain * image + sigma * noise, saturated to uint8
@@ -731,7 +731,7 @@ def _hull(uv: Array) -> NDArray[np.int32] | None:
     pts = np.round(uv * 16).astype(np.int32)
     if np.abs(pts).max() > 2**24:
         return None
-    return cv2.convexHull(pts)
+    return np.asarray(cv2.convexHull(pts), np.int32)
 
 
 # unit Gaussian noise from random bytes by its inverse CDF at 256 quantiles: six times faster

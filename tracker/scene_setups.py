@@ -260,7 +260,7 @@ def complete_points(
     for s in ("l", "r"):
         ankle = P[f"{s}_ankle"]
         toe = P.get(f"{s}_toe")
-        if _known(toe):
+        if toe is not None and _known(toe):
             f = toe - ankle
             f[:, 2] = 0.0
             f /= np.maximum(np.linalg.norm(f, axis=1, keepdims=True), 1e-9)

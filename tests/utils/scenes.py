@@ -22,6 +22,7 @@ from __future__ import annotations
 import os
 import shutil
 import uuid
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -69,7 +70,7 @@ def trial_path(trial_name: str) -> Path:
     return hits[0]
 
 
-def _cached(key: str, build) -> tuple[ScenePaths, dict[str, Any]]:
+def _cached(key: str, build: Callable[[Path], object]) -> tuple[ScenePaths, dict[str, Any]]:
     final = CACHE_DIR / key
     gt = final / "ground_truth.json"
     if not gt.is_file():
