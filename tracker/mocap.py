@@ -789,7 +789,7 @@ def points_from_analyze_json(
 
     Frames are placed by their ``index``; frames that are absent (no person)
     and points that are absent become NaN rows. ``weight`` becomes
-    `MocapTrial.weights` (NaN where absent).
+    `MocapTrial.weights` (NaN where absent; None when no frame has one).
     """
     fps = float(doc["fps"])
     if not np.isfinite(fps) or fps <= 0:
@@ -808,7 +808,8 @@ def points_from_analyze_json(
                 pts[j][k] = xyz
         if fr.get("weight") is not None:
             weights[k] = float(fr["weight"])
-    trial = MocapTrial(name, fps, pts, _is_treadmill(pts, fps), source, {}, weights, [])
+    w = weights if np.isfinite(weights).any() else None  # a file without weights
+    trial = MocapTrial(name, fps, pts, _is_treadmill(pts, fps), source, {}, w, [])
     trial.notes.append(f"analyze JSON, first frame index {i0}")
     return trial
 

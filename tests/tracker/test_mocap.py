@@ -125,6 +125,9 @@ def test_analyze_json_frames_by_index() -> None:
     assert np.isnan(trial.points["sacrum"][1]).all()
     np.testing.assert_allclose(trial.points["sacrum"][2], [0.1, 0, 1])
     np.testing.assert_allclose(trial.weights, [0.5, np.nan, 0.7])
+    for fr in doc["frames"]:
+        del fr["weight"]
+    assert points_from_analyze_json(doc).weights is None
 
 
 @pytest.mark.shared_data
