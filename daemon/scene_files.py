@@ -232,6 +232,7 @@ def mocap_scene_files(
     calibration_error: bool = False,
     lead_in_s: float = 1.0,
     size: tuple[int, int] = (640, 480),
+    force_plates: str | Path | None = None,
 ) -> ScenePaths:
     """Render a motion-capture trial as a test scene and write it under `out_dir`.
 
@@ -249,8 +250,12 @@ def mocap_scene_files(
     calibration_error : bool
         Write a calibration off by 0.5 deg and 10 mm per camera
         (`scene_setups.perturb`) instead of the true one.
+    force_plates : path, optional
+        The trial's ground-reaction-force ``.mot``: its heel strikes and toe
+        offs (`mocap.read_force_plate_events`) go into the ground truth, when
+        the walk was not lengthened (repeated cycles have no plate).
     """
-    from gaitwatch.tracker.mocap import load_trial
+    from gaitwatch.tracker.mocap import load_trial, read_force_plate_events
     from gaitwatch.tracker.scene import BodyShape, render_scene
     from gaitwatch.tracker.scene_setups import (
         estimate_height,
@@ -283,10 +288,19 @@ def mocap_scene_files(
     shape = BodyShape.heavy(height) if body == "heavy" else BodyShape().scaled(height)
     scene = render_scene(points, cams, rng=rng, body=shape, lead_in_frames=round(lead_in_s * fps))
     told = [perturb(c, rng) for c in cams] if calibration_error else None
+    events: dict[str, list[float]] = {}
+    duration = points["sacrum"].shape[0] / fps
+    lengthened = duration > (trial.n_frames - 1) / trial.fps + 1.0 / fps
+    if force_plates is not None and not lengthened:
+        # resampling keeps the trial's clock: frame i of the walk is at i / fps
+        for side, ev in read_force_plate_events(force_plates).items():
+            for kind, times in ev.items():
+                events[f"{side[0]}_{kind}"] = [t for t in times if 0.0 <= t < duration]
     return write_scene(
         scene,
         out_dir,
         fps=fps,
+        events=events,
         calibration=told,
         extra={
             "source": Path(trial_path).name,

@@ -235,3 +235,10 @@ def test_mocap_scene_factory_renders_and_caches_a_treadmill_trial(shared_data):
     cap.release()
     again, _ = mocap_scene("subject01_walk1", setup="side", seconds=5.0)
     assert again.directory == paths.directory
+    assert truth["events"] == {}  # lengthened: no force plate under the repeated cycles
+    _, whole = mocap_scene("subject01_walk1", setup="side")
+    # force-plate heel strikes (README: right 0.618 s, 1.853 s) after the 1 s lead-in
+    np.testing.assert_allclose(whole["events"]["r_heel_strike"], [1.618, 2.853], atol=0.002)
+    k = round(1.618 * 20)
+    heel = whole["points"]["r_heel"]
+    assert abs(heel[k + 1, 0] - heel[k + 3, 0]) < 0.02  # the belt's motion is compensated

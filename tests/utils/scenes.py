@@ -40,7 +40,7 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
 MOCAP_DIR = SHARED_DATA / "mocap"
 CACHE_DIR = REPO_ROOT / ".cache" / "scenes"
-RENDER_VERSION = 1
+RENDER_VERSION = 2
 
 #: Trials of straight walking that suit accuracy tests (the BVH ones are
 #: stylised or curved walks; they load, but a side view sees little gait).
@@ -51,6 +51,13 @@ WALKING_TRIALS = (
     "gaitkit_example_parkinson.json",
     "gaitkit_example_stroke.json",
 )
+
+
+#: Force-plate files of the trials that have them (heel strikes / toe offs for the truth).
+FORCE_PLATES = {
+    "subject01_walk1": "subject01_walk1_grf.mot",
+    "motion_capture_walk": "grf_walk.mot",
+}
 
 
 def trial_path(trial_name: str) -> Path:
@@ -111,7 +118,9 @@ def mocap_scene(
     See `gaitwatch.daemon.scene_files.mocap_scene_files` for what is done to
     the trial. The ground truth is `read_ground_truth`'s dict: ``points``
     (name -> (n_frames, 3), NaN in the lead-in), ``fps``, ``lead_in_frames``,
-    ``height_m``, ``treadmill``, ``source``.
+    ``height_m``, ``treadmill``, ``source``, and ``events`` (force-plate heel
+    strikes and toe offs, seconds from the video's first frame) for trials in
+    `FORCE_PLATES` that were not lengthened.
     """
     path = trial_path(trial_name)
     sec = "full" if seconds is None else f"{seconds:g}s"
@@ -130,6 +139,9 @@ def mocap_scene(
             seed=seed,
             body=body,
             calibration_error=calibration_error,
+            force_plates=(MOCAP_DIR / FORCE_PLATES[path.stem])
+            if path.stem in FORCE_PLATES
+            else None,
         ),
     )
 
