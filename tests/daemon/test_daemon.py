@@ -1,0 +1,226 @@
+"""The real daemon on real video files: real worker processes, real SQLite, real HTTP.
+
+These are the end-to-end checks of the issue: episodes where the person walks
+and none in an empty room, a file that ends shown as 'ended', a source that
+errors, a worker killed mid-episode, SIGTERM mid-episode with nothing
+half-written, and privacy (only the database and the token are written; the
+database holds no blob).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+from daemon_scene import write_walk_video
+
+from gaitwatch.daemon.app import Daemon
+from gaitwatch.daemon.config import load_config
+
+pytestmark = pytest.mark.slow
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+# small particle set: a short episode tracks in about a second once numba is compiled
+FAST_TRACKER = "[workers.tracker]\nM = 9\ninit_refine_iterations = 2\n"
+DB_FILES = {"gaitwatch.db", "gaitwatch.db-wal", "gaitwatch.db-shm", "api-token"}
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("scenes")
+    write_walk_video(d, seconds=5.0, name="walk", seed=1)
+    write_walk_video(d, seconds=3.0, name="empty", walker=False, seed=2)
+    return d
+
+
+def _config(
+    tmp: Path, scenes: Path, video: str = "walk.avi", *, extra: str = "", pace: bool = False
+) -> Path:
+    state = tmp / "state"
+    text = f"""
+[person]
+height_m = 1.72
+
+[[cameras]]
+name = "hallway"
+source = "{scenes / video}"
+calibration = "{scenes / "walk-calib.toml"}"
+pace = {"true" if pace else "false"}
+
+[storage]
+database = "{state / "gaitwatch.db"}"
+
+[api]
+port = 0
+token_file = "{state / "api-token"}"
+
+{extra}
+"""
+    p = tmp / "config.toml"
+    p.write_text(text)
+    return p
+
+
+def _rows(db: Path, sql: str) -> list[tuple]:
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        return con.execute(sql).fetchall()
+    finally:
+        con.close()
+
+
+def _files(root: Path) -> set[str]:
+    return {str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()}
+
+
+def _assert_no_blob(db: Path) -> None:
+    tables = [r[0] for r in _rows(db, "SELECT name FROM sqlite_master WHERE type='table'")]
+    assert "episodes" in tables
+    for t in tables:
+        cols = _rows(db, f"PRAGMA table_info({t})")
+        assert not any("BLOB" in (c[2] or "").upper() for c in cols), t
+        for c in cols:
+            (n,) = _rows(db, f'SELECT count(*) FROM "{t}" WHERE typeof("{c[1]}") = \'blob\'')[0]
+            assert n == 0, f"{t}.{c[1]} holds a blob"
+
+
+def test_walk_measured_stored_served_and_nothing_else_written(
+    scenes: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    private_tmp = tmp_path / "tmp"
+    private_tmp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(private_tmp))  # workers inherit it
+    monkeypatch.setattr(tempfile, "tempdir", str(private_tmp))
+    before = _files(scenes)
+    daemon = Daemon(load_config(_config(tmp_path, scenes, extra=FAST_TRACKER)))
+    daemon.start()
+    try:
+        assert daemon.wait_idle(240), daemon.health()
+        url = daemon.api.url
+        health = httpx.get(f"{url}/health").json()
+        assert health["cameras"][0]["state"] == "ended"
+        assert health["cameras"][0]["fps"] == pytest.approx(20.0)
+        assert health["status"] == "ok" and health["workers"] == 1 and health["queue_depth"] == 0
+        assert "speed_mps" not in str(health)
+        assert httpx.get(f"{url}/api/v1/episodes").status_code == 401
+        token = (tmp_path / "state" / "api-token").read_text().strip()
+        page = httpx.get(
+            f"{url}/api/v1/episodes", headers={"Authorization": f"Bearer {token}"}
+        ).json()
+    finally:
+        daemon.stop()
+    (item,) = page["items"]
+    assert item["status"] == "measured" and item["camera"] == "hallway"
+    gait = item["gait"]
+    # the walker is normative_walk at 1.2 m/s; a 9-particle track is rough but not wild
+    assert 0.8 < gait["speed_mps"] < 1.6
+    assert gait["steps"] >= 2 and 0.0 < gait["quality"] <= 1.0
+    db = tmp_path / "state" / "gaitwatch.db"
+    assert _rows(db, "SELECT count(*) FROM steps")[0][0] >= 2
+    # privacy: the daemon wrote the database and the token, nothing else, anywhere
+    assert _files(tmp_path / "state") <= DB_FILES and "api-token" in _files(tmp_path / "state")
+    assert _files(private_tmp) == set()
+    assert _files(scenes) == before
+    assert (os.stat(tmp_path / "state" / "api-token").st_mode & 0o777) == 0o600
+    _assert_no_blob(db)
+
+
+def test_empty_room_gives_no_episode(scenes: Path, tmp_path: Path) -> None:
+    daemon = Daemon(load_config(_config(tmp_path, scenes, "empty.avi", extra=FAST_TRACKER)))
+    daemon.start()
+    try:
+        assert daemon.wait_idle(120)
+        h = daemon.health()
+        assert h["cameras"][0]["state"] == "ended" and h["frames_processed"] == 60
+        assert h["episodes_seen"] == 0
+    finally:
+        daemon.stop()
+    assert _rows(tmp_path / "state" / "gaitwatch.db", "SELECT count(*) FROM episodes") == [(0,)]
+
+
+def test_source_that_errors_is_reported_and_the_api_stays_up(scenes: Path, tmp_path: Path) -> None:
+    daemon = Daemon(load_config(_config(tmp_path, scenes, "missing.avi")))
+    daemon.start()
+    try:
+        deadline = time.monotonic() + 30
+        while daemon.captures[0].state != "error" and time.monotonic() < deadline:
+            time.sleep(0.05)
+        health = httpx.get(f"{daemon.api.url}/health").json()
+        assert health["status"] == "degraded"
+        assert health["cameras"][0]["state"] == "error"
+    finally:
+        daemon.stop()
+
+
+def test_worker_killed_mid_episode_is_recorded_failed_and_daemon_goes_on(
+    scenes: Path, tmp_path: Path
+) -> None:
+    # the paper's 6561 particles: slow enough that the worker is surely busy when killed
+    daemon = Daemon(load_config(_config(tmp_path, scenes)))
+    daemon.start()
+    try:
+        deadline = time.monotonic() + 60
+        while not daemon.pool.busy_pids() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        (pid,) = daemon.pool.busy_pids()
+        os.kill(pid, signal.SIGKILL)
+        assert daemon.wait_idle(60)
+        deadline = time.monotonic() + 60
+        while daemon.health()["workers"] < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        h = daemon.health()
+        assert h["workers"] == 1 and h["worker_pool"]["replaced"] == 1 and h["status"] == "ok"
+    finally:
+        daemon.stop()
+    rows = _rows(tmp_path / "state" / "gaitwatch.db", "SELECT status, reason FROM episodes")
+    assert rows == [("failed", "worker process died (exit code -9)")]
+
+
+def test_sigterm_mid_episode_exits_0_with_nothing_half_written(
+    scenes: Path, tmp_path: Path
+) -> None:
+    cfg = _config(
+        tmp_path,
+        scenes,
+        pace=True,
+        # SIGTERM comes right after the start: the part walked so far counts, and nothing
+        # may finish (stop_timeout_s = 0), so the episode must be recorded interrupted
+        extra="[episodes]\nmin_duration_s = 0.1\n[workers]\nstop_timeout_s = 0\n" + FAST_TRACKER,
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gaitwatch.daemon", "run", "--config", str(cfg)],
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    log: list[str] = []
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            log.append(line)
+            if "episode started" in line:
+                break
+        else:
+            pytest.fail("no episode started:\n" + "".join(log))
+        proc.send_signal(signal.SIGTERM)
+        rest, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    log.append(rest)
+    assert proc.returncode == 0, "".join(log)
+    # closed cleanly: SQLite removed its WAL; only the database and the token remain
+    assert _files(tmp_path / "state") == {"gaitwatch.db", "api-token"}
+    db = tmp_path / "state" / "gaitwatch.db"
+    assert _rows(db, "PRAGMA integrity_check") == [("ok",)]
+    rows = _rows(db, "SELECT status, reason FROM episodes")
+    assert rows == [("interrupted", "the daemon stopped before it was measured")]
+    assert _rows(db, "SELECT count(*) FROM steps") == [(0,)]
