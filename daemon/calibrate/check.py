@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.silhouette import SegmentationParams, SilhouetteExtractor
 
 logger = logging.getLogger(__name__)
 
@@ -184,28 +185,24 @@ class HeightMeasurement:
     n_frames: int
 
 
-def mog2_masks(
-    frames: Iterable[tuple[int, NDArray[np.uint8]]], history: int = 200
-) -> Iterable[tuple[int, NDArray[np.uint8]]]:
-    """Foreground masks from OpenCV's MOG2, shadows removed and small holes closed.
+def person_masks(
+    frames: Iterable[tuple[int, NDArray[np.uint8]]], work_width: int = 640
+) -> Iterable[tuple[int, NDArray[np.bool_]]]:
+    """Person masks from the project's background subtraction (`gaitwatch.tracker.silhouette`).
 
-    Used until the project's own silhouette module can stand in; MOG2 learns
-    the empty room from the first frames, so a video should start before the
-    person enters.
+    The extractor learns the empty room from the first frames, so a video
+    should start before the person enters. ``work_width`` is higher than the
+    tracker's default because a height is read from the silhouette's ends:
+    at 640 px a 2 m tall view is about 3 mm per pixel.
     """
-    sub = cv2.createBackgroundSubtractorMOG2(history=history, varThreshold=25, detectShadows=True)
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+    ext = SilhouetteExtractor(SegmentationParams(work_width=work_width))
     for index, frame in frames:
-        fg = sub.apply(frame)
-        fg = np.where(fg == 255, 255, 0).astype(np.uint8)  # 127 = shadow
-        fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, kernel)
-        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, kernel)
-        yield index, fg
+        yield index, ext.apply(frame)
 
 
 def measure_height(
     cam: Camera,
-    masks: Iterable[tuple[int, NDArray[np.uint8]]],
+    masks: Iterable[tuple[int, NDArray[np.bool_ | np.uint8]]],
     *,
     skip: int = 10,
     plausible: tuple[float, float] = (0.5, 2.5),

@@ -314,8 +314,9 @@ def _run_check(args: argparse.Namespace) -> int:
                     f"{cam.size[0]}x{cam.size[1]} (another aspect ratio)"
                 )
             cam = cam.scaled(f)
-        frames = src.frames(max_seconds=args.seconds if src.info.live else None)
-        meas = check.measure_height(cam, check.mog2_masks(frames))
+        step = auto_step(src.info, 10.0)
+        frames = src.frames(step=step, max_seconds=args.seconds if src.info.live else None)
+        meas = check.measure_height(cam, check.person_masks(frames))
     if meas.median_m is None:
         raise intrinsics.CalibrationRefused(
             f"{args.video}: no whole person was found (head to feet inside the image). Start "

@@ -249,3 +249,46 @@ def floor_frames(which: int, n: int = 6, seed: int = 5) -> tuple[NDArray[np.uint
     board = board_image(FLOOR_BOARD)
     bg = textured_background(cam.size, rng)
     return tuple(render(cam, board, rvec, tvec, rng, background=bg) for _ in range(n))
+
+
+PERSON_HEIGHT = 1.70
+
+
+@lru_cache(maxsize=1)
+def walking_frames(
+    which: int = 0, empty: int = 12, walking: int = 30, seed: int = 9
+) -> tuple[NDArray[np.uint8], ...]:
+    """A person of `PERSON_HEIGHT` walking across the view of ``FLOOR_CAMERAS[which]``.
+
+    The room is empty for the first ``empty`` frames (the background model
+    learns it), then the person crosses along y = 1.2 m. The person's pixels
+    differ from the background by a fixed amount, so any background
+    subtractor finds them.
+    """
+    rng = np.random.default_rng(seed)
+    R_w, t_w = look_at(*FLOOR_CAMERAS[which])
+    rvec = cv2.Rodrigues(R_w)[0].ravel()
+    hi = textured_background(SIZE, rng)
+    bg = cv2.resize(hi, SIZE, interpolation=cv2.INTER_AREA)
+    frames = []
+    xs = np.concatenate([np.full(empty, np.nan), np.linspace(-0.8, 1.4, walking)])
+    for x in xs:
+        img = bg.copy()
+        if np.isfinite(x):
+            m = person_mask(K_TRUE, DIST_TRUE, rvec, t_w, SIZE, float(x), 1.2, PERSON_HEIGHT)
+            img = np.where(m > 0, np.mod(bg + 100.0, 256.0), bg)
+        img = img + rng.normal(0, 2.0, img.shape)
+        frames.append(np.clip(np.round(img), 0, 255).astype(np.uint8))
+    return tuple(frames)
+
+
+def write_video(
+    path: str, frames: list[NDArray[np.uint8]] | tuple[NDArray[np.uint8], ...], fps: float = 5.0
+) -> None:
+    """Lossless (FFV1) grey video, so the test measures calibration, not compression."""
+    h, w = frames[0].shape[:2]
+    out = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"FFV1"), fps, (w, h), False)
+    assert out.isOpened(), "OpenCV cannot write FFV1 videos here"
+    for f in frames:
+        out.write(f)
+    out.release()
