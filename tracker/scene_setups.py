@@ -86,7 +86,7 @@ def side_view(
     The focal length makes a person of `person_height_m` on the walkway line
     `person_fraction` of the image height; about 3.8 m of walkway are then in
     view at 640x480, whatever the distance. A walker going +x moves to the
-    right in the image and shows the left side of the body.
+    right in the image and shows the right side of the body (their left is +y).
     """
     c = np.array([center_x, walkway_y - distance_m, camera_height_m])
     target = c + np.array([0.0, 1.0, -np.tan(np.radians(tilt_deg))])
