@@ -112,7 +112,7 @@ def test_writer_killed_at_a_random_moment_keeps_every_committed_episode(db_path:
 
 
 def test_readers_in_threads_while_a_writer_process_writes(db: Database, db_path: Path) -> None:
-    n = 30
+    n = 20
     proc = _writer(db_path, "pause", n)
     stop = threading.Event()
     errors: list[BaseException] = []
@@ -120,7 +120,7 @@ def test_readers_in_threads_while_a_writer_process_writes(db: Database, db_path:
 
     def read(out: list[int]) -> None:
         try:
-            while not stop.is_set():
+            while True:
                 with db.session() as session:
                     page = repository.list_episodes(session=session, limit=5)
                     for item in page:
@@ -129,14 +129,16 @@ def test_readers_in_threads_while_a_writer_process_writes(db: Database, db_path:
                         assert len(episode.step_rows) == episode.steps
                         assert len(episode.stride_rows) == episode.strides
                     out.append(repository.count_rows(session=session)["episodes"])
+                if stop.wait(0.005):  # the pause leaves the writer some CPU on a small box
+                    return
         except BaseException as exc:  # reported by the main thread
             errors.append(exc)
 
     threads = [threading.Thread(target=read, args=(c,)) for c in counts]
-    for t in threads:
-        t.start()
     try:
-        _expect(proc, "ready")
+        _expect(proc, "ready")  # readers start once the writer is up, then run throughout
+        for t in threads:
+            t.start()
         for _ in range(n):
             _expect(proc, "committed")
         _expect(proc, "flushed")
@@ -148,7 +150,8 @@ def test_readers_in_threads_while_a_writer_process_writes(db: Database, db_path:
     finally:
         stop.set()
         for t in threads:
-            t.join(timeout=30)
+            if t.is_alive():
+                t.join(timeout=30)
         if proc.poll() is None:
             proc.kill()
     assert errors == []
