@@ -157,9 +157,11 @@ def floor_pose(
         )
     det, spread = average_detections(detections)
     if len(det.ids) < 6 or detector.collinear(det.ids):
+        what = "in one line" if len(det.ids) >= 6 else f"only {len(det.ids)}"
         raise CalibrationRefused(
-            f"only {len(det.ids)} board corners were found reliably (need 6, not in one line): "
-            f"bring the board closer to the camera or print it larger."
+            f"the board corners found reliably are {what} (need 6 or more, not in one line): "
+            f"bring the board closer to the camera or print it larger (squares of 80 mm or "
+            f"more for a camera 3 m away at 960 px)."
         )
     if spread > max_spread_px:
         raise CalibrationRefused(

@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -135,9 +135,9 @@ class FrameSource:
             ok, frame = self.cap.read()
             if not ok or frame is None:
                 break
-            if frame.shape[1] != self.info.size[0] or frame.shape[0] != self.info.size[1]:
+            if (frame.shape[1], frame.shape[0]) != self.info.size:
                 # Some backends report no size before the first frame.
-                object.__setattr__(self.info, "size", (frame.shape[1], frame.shape[0]))
+                self.info = replace(self.info, size=(frame.shape[1], frame.shape[0]))
             yielded += 1
             yield index, frame
         if yielded == 0:

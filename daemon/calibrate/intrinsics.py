@@ -20,7 +20,7 @@ views did not pin it down (board never tilted).
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import cv2
@@ -110,8 +110,20 @@ def collect_views(
     frames: Iterable[tuple[int, NDArray[np.uint8]]],
     detector: BoardDetector,
     settings: Settings = Settings(),
+    *,
+    progress: Callable[[int, int, int], None] | None = None,
+    stop_at_distinct: int | None = None,
 ) -> tuple[list[View], tuple[int, int] | None, int]:
     """Detect the board in frames; keep usable views only.
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called as ``progress(frames, views, distinct)`` after every tenth view
+        (a live source shows the person how far along they are).
+    stop_at_distinct : int, optional
+        Stop reading once `select_views` finds this many distinct views (a
+        live source need not run its whole time).
 
     Returns
     -------
@@ -137,6 +149,12 @@ def collect_views(
         if det is None or len(det.ids) < need or detector.collinear(det.ids):
             continue
         views.append(View(index, det.ids, det.corners))
+        if len(views) % 10 == 0 and (progress is not None or stop_at_distinct is not None):
+            distinct = len(select_views(views, detector, size, settings))
+            if progress is not None:
+                progress(n, len(views), distinct)
+            if stop_at_distinct is not None and distinct >= stop_at_distinct:
+                break
     return views, size, n
 
 

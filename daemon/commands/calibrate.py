@@ -190,7 +190,23 @@ def _run_intrinsics(args: argparse.Namespace) -> int:
                 f"through the whole image, near and far, tilted",
                 file=sys.stderr,
             )
-        views, size, n = intrinsics.collect_views(frames, detector, settings)
+        live = src.info.live
+
+        def progress(frames_seen: int, n_views: int, distinct: int) -> None:
+            if live:
+                print(
+                    f"  {frames_seen} frames: board in {n_views}, {distinct} distinct views "
+                    f"(enough at {settings.max_views})",
+                    file=sys.stderr,
+                )
+
+        views, size, n = intrinsics.collect_views(
+            frames,
+            detector,
+            settings,
+            progress=progress,
+            stop_at_distinct=settings.max_views if live else None,
+        )
     if size is None or not views:
         raise intrinsics.CalibrationRefused(
             f"the board ({spec.text}) was not found in any of {n} frames looked at. Check that "

@@ -68,7 +68,7 @@ def test_no_board_or_moving_board_is_refused() -> None:
     with pytest.raises(CalibrationRefused, match="moved by"):
         floor_pose(moved, det, K_TRUE, DIST_TRUE)
     few = [Detection(d0.ids[:5], d0.corners[:5])]
-    with pytest.raises(CalibrationRefused, match="only 5 board corners"):
+    with pytest.raises(CalibrationRefused, match="are only 5 .need 6"):
         floor_pose(few, det, K_TRUE, DIST_TRUE)
 
 
