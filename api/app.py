@@ -96,7 +96,7 @@ def create_app(
     app.state.health = health
     app.add_exception_handler(RequestValidationError, _validation_error)
 
-    errors = {
+    errors: dict[int | str, dict[str, Any]] = {
         401: {"model": ErrorOut, "description": "missing or wrong bearer token"},
         422: {"model": ErrorOut, "description": "bad parameters"},
     }

@@ -107,7 +107,8 @@ def _balance(
     except ImportError:
         logger.warning("the balance indicator (gaitwatch.tracker.gait.balance) is not installed")
         return None
-    return to_plain(assess_balance(recent, baseline).to_dict())
+    plain: dict[str, Any] = to_plain(assess_balance(recent, baseline).to_dict())
+    return plain
 
 
 def _pct(value: float | None, base: float | None) -> float | None:
@@ -132,7 +133,7 @@ def _flags(
     slow = [
         a
         for a in last7
-        if a.medians.get("speed_mps") is not None and a.medians["speed_mps"] < SLOW_SPEED_MPS  # type: ignore[operator]
+        if a.medians.get("speed_mps") is not None and a.medians["speed_mps"] < SLOW_SPEED_MPS
     ]
     if len(slow) >= SLOW_DAYS_OF_7:
         flags.append(
@@ -205,7 +206,7 @@ def _flags(
             flags.append(
                 Flag(
                     code="balance",
-                    severity=FLAGGED_LEVELS[level],  # type: ignore[arg-type]
+                    severity=FLAGGED_LEVELS[level],
                     message=str(balance.get("explanation") or f"balance indicator {level}"),
                 )
             )
@@ -267,7 +268,7 @@ def compute_nightly_report(
             "change": rounded(
                 None
                 if today.medians.get(key) is None or baseline_medians.get(key) is None
-                else today.medians[key] - baseline_medians[key]  # type: ignore[operator]
+                else today.medians[key] - baseline_medians[key]
             ),
             "change_pct": rounded(_pct(today.medians.get(key), baseline_medians.get(key)), 1),
         }

@@ -21,6 +21,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from datetime import UTC, date, datetime
+from typing import Any
 
 from sqlalchemy import and_, func, or_, select
 from sqlalchemy.dialects.sqlite import insert
@@ -50,7 +51,8 @@ def _camera_id(*, session: Session, name: str) -> int:
         .values(name=name, created_at=datetime.now(UTC))
         .on_conflict_do_nothing(index_elements=["name"])
     )
-    return session.execute(select(Camera.id).where(Camera.name == name)).scalar_one()
+    camera_id: int = session.execute(select(Camera.id).where(Camera.name == name)).scalar_one()
+    return camera_id
 
 
 def record_episode(*, session: Session, episode: EpisodeCreate) -> int:
@@ -74,7 +76,7 @@ def record_episode(*, session: Session, episode: EpisodeCreate) -> int:
         row.stride_rows = [Stride(**stride) for stride in episode.strides]
         session.add(row)
         session.flush()
-        episode_id = row.id
+        episode_id: int = row.id
         session.commit()
     except BaseException:
         session.rollback()
@@ -136,7 +138,7 @@ def episodes_between(
     return list(session.execute(query.order_by(Episode.start_utc, Episode.id)).scalars())
 
 
-def measured_gait(*, session: Session, start: datetime, end: datetime) -> list[dict]:
+def measured_gait(*, session: Session, start: datetime, end: datetime) -> list[dict[str, Any]]:
     """The ``gait`` objects of measured episodes starting in ``[start, end)``, oldest first."""
     episodes = episodes_between(session=session, start=start, end=end, statuses=["measured"])
     return [episode.gait() for episode in episodes]

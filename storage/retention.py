@@ -12,8 +12,9 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from datetime import datetime, timedelta, tzinfo
+from typing import Any, cast
 
-from sqlalchemy import delete, select
+from sqlalchemy import CursorResult, Delete, delete, select
 from sqlalchemy.orm import Session
 
 from gaitwatch.storage import repository
@@ -34,6 +35,11 @@ class RetentionResult:
     strides_deleted: int
     episodes_deleted: int
     summaries_written: int
+
+
+def _deleted(session: Session, statement: Delete) -> int:
+    result = session.execute(statement)
+    return int(cast(CursorResult[Any], result).rowcount or 0)
 
 
 def apply_retention(
@@ -79,8 +85,8 @@ def apply_retention(
     episodes_cutoff, _ = day_bounds(cutoff_day, tz)
 
     old_ids = select(Episode.id).where(Episode.start_utc < steps_cutoff).scalar_subquery()
-    steps = session.execute(delete(Step).where(Step.episode_id.in_(old_ids))).rowcount
-    strides = session.execute(delete(Stride).where(Stride.episode_id.in_(old_ids))).rowcount
+    steps = _deleted(session, delete(Step).where(Step.episode_id.in_(old_ids)))
+    strides = _deleted(session, delete(Stride).where(Stride.episode_id.in_(old_ids)))
 
     summaries = 0
     first = repository.first_episode_start(session=session)
@@ -91,12 +97,12 @@ def apply_retention(
             last=cutoff_day - timedelta(days=1),
             tz=tz,
         )
-    episodes = session.execute(delete(Episode).where(Episode.start_utc < episodes_cutoff)).rowcount
+    episodes = _deleted(session, delete(Episode).where(Episode.start_utc < episodes_cutoff))
     session.commit()
     result = RetentionResult(
-        steps_deleted=int(steps or 0),
-        strides_deleted=int(strides or 0),
-        episodes_deleted=int(episodes or 0),
+        steps_deleted=steps,
+        strides_deleted=strides,
+        episodes_deleted=episodes,
         summaries_written=summaries,
     )
     if steps or strides or episodes:

@@ -7,6 +7,7 @@ the person's measured episodes of the ``baseline_weeks`` weeks (default 4) befor
 from __future__ import annotations
 
 from datetime import timedelta
+from typing import Any
 
 from fastapi import APIRouter, HTTPException, status
 
@@ -24,7 +25,7 @@ router = APIRouter(tags=["balance"])
     summary="Current balance indicator against the personal baseline",
     responses={503: {"description": "the balance indicator is not installed"}},
 )
-def get_balance(session: SessionDep, settings: SettingsDep) -> dict:
+def get_balance(session: SessionDep, settings: SettingsDep) -> dict[str, Any]:
     try:
         from gaitwatch.tracker.gait.balance import assess_balance
     except ImportError:

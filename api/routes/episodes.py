@@ -5,7 +5,7 @@ from __future__ import annotations
 import base64
 import binascii
 from datetime import datetime, tzinfo
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path, Query, status
 from pydantic import AwareDatetime
@@ -38,7 +38,7 @@ def decode_cursor(cursor: str) -> tuple[datetime, int]:
         raise ValueError(str(exc)) from None
 
 
-def episode_out(episode: Episode, tz: tzinfo) -> dict:
+def episode_out(episode: Episode, tz: tzinfo) -> dict[str, Any]:
     return {
         "id": episode.id,
         "camera": episode.camera.name,
@@ -67,7 +67,7 @@ def list_episodes(
     cursor: Annotated[
         str | None, Query(max_length=200, description="next_cursor of the previous page")
     ] = None,
-) -> dict:
+) -> dict[str, Any]:
     if since is not None and until is not None and until < since:
         raise HTTPException(
             status.HTTP_422_UNPROCESSABLE_CONTENT,
@@ -102,7 +102,7 @@ def get_episode(
     session: SessionDep,
     settings: SettingsDep,
     episode_id: Annotated[int, Path(ge=1, le=MAX_ID)],
-) -> dict:
+) -> dict[str, Any]:
     episode = repository.get_episode(session=session, episode_id=episode_id)
     if episode is None:
         raise HTTPException(

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Query
 
@@ -22,6 +22,6 @@ def get_summary(
     days: Annotated[
         int, Query(ge=1, le=MAX_DAYS, description="how many local days, today included")
     ] = 7,
-) -> dict:
+) -> dict[str, Any]:
     now = settings.now()
     return {**summary(session=session, days=days, tz=settings.tz, today=now.date()), "as_of": now}

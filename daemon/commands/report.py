@@ -71,7 +71,7 @@ def _from_config(path_arg: str | None) -> tuple[Path, str | None]:
     try:
         from gaitwatch.daemon import config as daemon_config
     except ImportError:
-        daemon_config = None  # type: ignore[assignment]
+        daemon_config = None
     path = (
         daemon_config.config_path(path_arg)
         if daemon_config is not None
