@@ -170,7 +170,11 @@ class Daemon:
                 )
             )
             self.extractors.append(SilhouetteExtractor(params))
-        self.detector = EpisodeDetector(self.runtime.cameras, self.config.episodes)
+        self.detector = EpisodeDetector(
+            self.runtime.cameras,
+            self.config.episodes,
+            names=[c.name for c in self.config.cameras],
+        )
 
     def init_api(self) -> None:
         if not self.config.api.enabled:

@@ -135,8 +135,10 @@ class EpisodeDetector:
         config: EpisodeConfig,
         *,
         frame_sizes: list[tuple[int, int]] | None = None,
+        names: list[str] | None = None,
     ) -> None:
         self.cameras = cameras
+        self.names = names or [c.name for c in cameras]
         self.config = config
         self.sizes = frame_sizes or [c.size for c in cameras]
         self.active: list[Observation] | None = None
@@ -249,7 +251,7 @@ class EpisodeDetector:
             steps = np.diff(np.array(tracked)[:, :2], axis=0)
             dist = float(np.linalg.norm(steps, axis=1).sum())
         ep = Episode(
-            cameras=[c.name for c in self.cameras],
+            cameras=list(self.names),
             sizes=list(self.sizes),
             times=np.array([o.t for o in frames]),
             masks=[o.masks for o in frames],
