@@ -321,14 +321,15 @@ class BoardDetector:
 
     def detect(self, image: NDArray[np.uint8]) -> Detection | None:
         """The corners seen in ``image``; None when fewer than 4 corners are found."""
-        if image.ndim == 3:
-            image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-        corners, ids, _, _ = self.detector.detectBoard(image)
+        gray = np.asarray(
+            cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image, np.uint8
+        )
+        corners, ids, _, _ = self.detector.detectBoard(gray)
         if ids is None or len(ids) < 4:
             return None
         refined = corners.reshape(-1, 2).astype(np.float32)
         if self.refine:
-            refined = refine_corners(image, refined)
+            refined = refine_corners(gray, refined)
         return Detection(ids.reshape(-1).astype(np.int32), refined.astype(np.float64))
 
     def object_points(self, ids: NDArray[np.int32]) -> NDArray[np.float64]:

@@ -81,7 +81,7 @@ def world_pose(
     R_b = cv2.Rodrigues(np.asarray(rvec_board, np.float64))[0]
     R = R_b @ A  # X_cam = R_b (A X + b) + t_b
     t = R_b @ b + np.asarray(tvec_board, np.float64).reshape(3)
-    return cv2.Rodrigues(R)[0].reshape(3), t
+    return np.asarray(cv2.Rodrigues(R)[0], np.float64).reshape(3), t
 
 
 def average_detections(
@@ -189,7 +189,9 @@ def floor_pose(
         # The board's z axis points into the floor; seen from above it points away from
         # the camera. Otherwise the pose is a mirrored solution.
         raise CalibrationRefused("the board pose came out seen from below the floor; retry")
-    rvec_w, tvec_w = world_pose(detector.spec, rvec.ravel(), tvec.ravel())
+    rvec_w, tvec_w = world_pose(
+        detector.spec, np.asarray(rvec, np.float64).ravel(), np.asarray(tvec, np.float64).ravel()
+    )
     pose = FloorPose(rvec_w, tvec_w, rms, len(detections), len(det.ids), spread)
     if pose.centre[2] <= 0:
         raise CalibrationRefused("the camera came out below the floor; check the board options")

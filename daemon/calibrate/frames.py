@@ -139,7 +139,7 @@ class FrameSource:
                 # Some backends report no size before the first frame.
                 self.info = replace(self.info, size=(frame.shape[1], frame.shape[0]))
             yielded += 1
-            yield index, frame
+            yield index, np.asarray(frame, np.uint8)
         if yielded == 0:
             raise SourceError(f"{self.name}: opened, but no frame could be read from it")
         if self.info.live:

@@ -235,10 +235,15 @@ def _run_calibration(
     flags = 0 if k3 else cv2.CALIB_FIX_K3
     criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-10)
     rms, K, dist, _, _, std_in, _, per_view = cv2.calibrateCameraExtended(
-        obj, img, size, None, None, flags=flags, criteria=criteria
+        obj, img, size, np.eye(3), np.zeros(5), flags=flags, criteria=criteria
     )
-    dist = np.asarray(dist, np.float64).reshape(-1)[: 5 if k3 else 4]
-    return float(rms), K, dist, np.asarray(std_in).reshape(-1)[:4], np.asarray(per_view).ravel()
+    return (
+        float(rms),
+        np.asarray(K, np.float64),
+        np.asarray(dist, np.float64).reshape(-1)[: 5 if k3 else 4],
+        np.asarray(std_in, np.float64).reshape(-1)[:4],
+        np.asarray(per_view, np.float64).ravel(),
+    )
 
 
 def calibrate(

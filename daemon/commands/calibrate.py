@@ -294,7 +294,7 @@ def _print_summary(cam: Camera) -> list[str]:
     print(f"{cam.name} [{cam.table}] {cam.size[0]}x{cam.size[1]}")
     if not s.extrinsics_missing:
         print(f"  height above floor  {s.height_m:.3f} m")
-        print(f"  tilt                {s.tilt_deg:.1f} degrees down, roll {s.roll_deg:.1f}")
+        print(f"  tilt                {s.tilt_deg:.1f} degrees down, roll {s.roll_deg + 0.0:.1f}")
         if s.axis_floor_m is not None:
             print(f"  image centre meets the floor {s.axis_floor_m:.2f} m away")
     print(f"  field of view       {s.hfov_deg:.1f} x {s.vfov_deg:.1f} degrees (h x v)")
