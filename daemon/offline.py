@@ -8,6 +8,7 @@ frame, and nothing of a frame is written anywhere.
 from __future__ import annotations
 
 import logging
+import time
 import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -147,8 +148,14 @@ def analyze_videos(
     tracker_config: TrackerConfig | None = None,
     rng: np.random.Generator | None = None,
     progress: Callable[[int, int], None] | None = None,
+    timings: dict[str, float] | None = None,
 ) -> dict[str, Any]:
-    """Segment, track and measure synchronised videos; returns the spec's analyze JSON object."""
+    """Segment, track and measure synchronised videos; returns the spec's analyze JSON object.
+
+    ``timings``, when given, receives the seconds spent decoding and
+    segmenting (``segment_s``) and tracking (``track_s``), and the number of
+    likelihood evaluations (``likelihoods``), for the benchmark.
+    """
     height_m = check_height(height_m)
     caps, video_fps, n_frames = open_videos(videos, cameras)
     rate = float(fps) if fps else video_fps
@@ -164,8 +171,10 @@ def analyze_videos(
     tracked: list[TrackedFrame] = []
     index = 0
     corrupt = 0
+    t_seg = t_track = 0.0
     try:
         while True:
+            t0 = time.perf_counter()
             frames = []
             for cap in caps:
                 ok, frame = cap.read()
@@ -179,7 +188,10 @@ def analyze_videos(
                 logger.warning("frame %d: could not be segmented; skipped", index)
                 masks = None
             del frames  # the pixels go no further than here
+            t1 = time.perf_counter()
             est = tracker.step(masks) if masks is not None else None
+            t_seg += t1 - t0
+            t_track += time.perf_counter() - t1
             if est is not None:
                 tracked.append(TrackedFrame(index, est))
             index += 1
@@ -188,6 +200,10 @@ def analyze_videos(
     finally:
         for cap in caps:
             cap.release()
+    if timings is not None:
+        timings.update(
+            segment_s=t_seg, track_s=t_track, likelihoods=float(tracker.likelihood_evaluations)
+        )
     if index == 0:
         raise AnalyzeError(f"video {videos[0]}: no frame could be decoded")
     if not tracked:

@@ -12,25 +12,32 @@ straight down points along -z. Signs: flexion brings a thigh or an arm
 forward, knee and elbow flexion are >= 0 (no hyperextension), ankle flexion
 > 0 is dorsiflexion (toes up), abduction moves a limb away from the midline.
 
+The ranges are those of walking (the paper: "these constraints can easily
+be modified depending on the nature of the actions to be tracked"): the
+out-of-plane angles that one side view cannot see (hip abduction and
+rotation, pelvis obliquity, trunk side bend) stay within what normal and
+pathological gait shows (Perry & Burnfield 2010, Gait Analysis, ch. 4-7),
+so they cannot drift into poses no walker takes.
+
 Degrees of freedom (index, name, range, chain)::
 
      0 root_x              m      (-inf, inf)   root
      1 root_y              m      (-inf, inf)   root
      2 root_z              m      [0.40H, 0.62H] root (sacrum height)
      3 heading             deg    (-inf, inf)   root (wrapped to [-180, 180))
-     4 pelvis_tilt         deg    [-15, 25]     root (forward lean of the whole body)
-     5 pelvis_obliquity    deg    [-10, 10]     root
+     4 pelvis_tilt         deg    [-10, 20]     root (forward lean of the whole body)
+     5 pelvis_obliquity    deg    [-6, 6]       root
      6 trunk_flexion       deg    [-10, 40]     trunk
-     7 trunk_lateral       deg    [-15, 15]     trunk
-     8 trunk_rotation      deg    [-25, 25]     trunk
+     7 trunk_lateral       deg    [-8, 8]       trunk
+     8 trunk_rotation      deg    [-12, 12]     trunk
      9 neck_flexion        deg    [-20, 40]     trunk
     10 neck_rotation       deg    [-45, 45]     trunk
     11 l_hip_flexion       deg    [-30, 60]     left leg (paper: -30..60 for walking)
-    12 l_hip_abduction     deg    [-15, 25]     left leg
-    13 l_hip_rotation      deg    [-25, 25]     left leg
+    12 l_hip_abduction     deg    [-6, 10]      left leg
+    13 l_hip_rotation      deg    [-10, 10]     left leg
     14 l_knee_flexion      deg    [0, 110]      left leg
     15 l_ankle_flexion     deg    [-35, 25]     left leg
-    16 l_ankle_inversion   deg    [-15, 15]     left leg
+    16 l_ankle_inversion   deg    [-8, 8]       left leg
     17..22                        same for the right leg
     23 l_shoulder_flexion  deg    [-60, 90]     left arm
     24 l_shoulder_abduction deg   [-5, 60]      left arm
@@ -123,11 +130,11 @@ _RANGES_DEG: dict[str, tuple[float, float]] = {
     "root_y": (-_INF, _INF),
     "root_z": (0.0, 0.0),
     "heading": (-_INF, _INF),
-    "pelvis_tilt": (-15, 25),
-    "pelvis_obliquity": (-10, 10),
+    "pelvis_tilt": (-10, 20),
+    "pelvis_obliquity": (-6, 6),
     "trunk_flexion": (-10, 40),
-    "trunk_lateral": (-15, 15),
-    "trunk_rotation": (-25, 25),
+    "trunk_lateral": (-8, 8),
+    "trunk_rotation": (-12, 12),
     "neck_flexion": (-20, 40),
     "neck_rotation": (-45, 45),
 }
@@ -135,11 +142,11 @@ for _side in ("l", "r"):
     _RANGES_DEG.update(
         {
             f"{_side}_hip_flexion": (-30, 60),
-            f"{_side}_hip_abduction": (-15, 25),
-            f"{_side}_hip_rotation": (-25, 25),
+            f"{_side}_hip_abduction": (-6, 10),
+            f"{_side}_hip_rotation": (-10, 10),
             f"{_side}_knee_flexion": (0, 110),
             f"{_side}_ankle_flexion": (-35, 25),
-            f"{_side}_ankle_inversion": (-15, 15),
+            f"{_side}_ankle_inversion": (-8, 8),
             f"{_side}_shoulder_flexion": (-60, 90),
             f"{_side}_shoulder_abduction": (-5, 60),
             f"{_side}_shoulder_rotation": (-30, 30),

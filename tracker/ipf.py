@@ -47,7 +47,7 @@ DEFAULT_NOISE: dict[str, float] = {
     "root_x": 0.015,
     "root_y": 0.015,
     "root_z": 0.008,
-    "heading": 2.0,
+    "heading": 1.0,
     "pelvis_tilt": 0.7,
     "pelvis_obliquity": 0.7,
     "trunk_flexion": 1.0,
@@ -78,6 +78,27 @@ DEFAULT_NOISE: dict[str, float] = {
     "r_knee_flexion": 0.0,
 }
 
+# A weak pull toward a neutral walking posture, (mean, kappa per frame), for
+# the out-of-plane DOFs that one side view cannot observe: without it they
+# random-walk across their ranges and carry the knees and ankles out of the
+# walking plane. Their stationary spread is sigma / sqrt(2 kappa); with
+# several cameras the silhouettes outweigh the pull.
+DEFAULT_PRIOR: dict[str, tuple[float, float]] = {
+    "pelvis_obliquity": (0.0, 0.2),
+    "trunk_lateral": (0.0, 0.2),
+    "trunk_rotation": (0.0, 0.2),
+    "l_hip_abduction": (2.0, 0.2),
+    "r_hip_abduction": (2.0, 0.2),
+    "l_hip_rotation": (0.0, 0.2),
+    "r_hip_rotation": (0.0, 0.2),
+    "l_ankle_inversion": (0.0, 0.2),
+    "r_ankle_inversion": (0.0, 0.2),
+    "l_shoulder_abduction": (6.0, 0.1),
+    "r_shoulder_abduction": (6.0, 0.1),
+    "l_shoulder_rotation": (0.0, 0.2),
+    "r_shoulder_rotation": (0.0, 0.2),
+}
+
 PAPER_INTERESTING: tuple[str, ...] = (
     "l_hip_flexion",
     "l_knee_flexion",
@@ -96,6 +117,7 @@ class IPFConfig:
     interesting: tuple[str, ...] = PAPER_INTERESTING
     noise: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_NOISE))
     noise_per: str = "group"
+    prior: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(DEFAULT_PRIOR))
     grounded: bool = True  # root height from the lowest foot (walking has no flight phase)
 
     def __post_init__(self) -> None:
@@ -105,7 +127,7 @@ class IPFConfig:
             raise ValueError(f"grid_points={self.grid_points}: need at least one value per DOF")
         if self.interval_deg < 0:
             raise ValueError(f"interval_deg={self.interval_deg}: must be >= 0")
-        for name in (*self.interesting, *self.noise):
+        for name in (*self.interesting, *self.noise, *self.prior):
             if name not in DOF_INDEX:
                 raise ValueError(f"{name!r} is not a DOF; expected one of {', '.join(DOF_NAMES)}")
         if self.noise_per not in ("group", "particle"):
@@ -178,6 +200,9 @@ class IntervalParticleFilter:
         self.rng = rng if rng is not None else np.random.default_rng()
         self.offsets = neighbour_offsets(self.config)
         self.sigma = np.array([self.config.noise.get(n, 0.0) for n in DOF_NAMES])
+        prior = self.config.prior
+        self.prior_mean = np.array([prior.get(n, (0.0, 0.0))[0] for n in DOF_NAMES])
+        self.prior_kappa = np.array([prior.get(n, (0.0, 0.0))[1] for n in DOF_NAMES])
         self.particles: NDArray[np.float64] | None = None
         self.weights: NDArray[np.float64] | None = None
 
@@ -218,6 +243,8 @@ class IntervalParticleFilter:
         S, _ = select_distinct(self.particles, self.weights, cfg.M)  # (M, 31)
         if shift is not None:
             S = S + shift
+        # R <- R + kappa (mean - R): the weak posture prior (zero kappa elsewhere)
+        S = S + self.prior_kappa * (self.prior_mean - S)
         sigma = self.sigma * noise_scale
         if cfg.noise_per == "group":
             S = (

@@ -42,6 +42,7 @@ class TrackerConfig:
     min_person_px: int = 150  # silhouette area (full resolution) below which nobody is seen
     init_refine_iterations: int = 10  # IPF iterations on the first frame after the grid search
     init_noise_scale: float = 3.0  # wider noise on R during those iterations
+    depth_gain: float = 0.1  # pull of an unseen depth toward the silhouette's floor point
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,9 @@ def lateral_shift(
     previous: list[float | None],
     current: list[float | None],
     at: NDArray[np.float64],
+    origin: NDArray[np.float64] | None = None,
+    depth_gain: float = 0.0,
+    near_foot_offset: float = 0.0,
 ) -> NDArray[np.float64]:
     """Floor displacement (dx, dy) of a point ``at`` (3,) from its silhouettes' sideways motion.
 
@@ -84,7 +88,10 @@ def lateral_shift(
     Z is a move of du Z / fx along the camera's horizontal axis e. Every camera
     gives one equation e . s = du Z / fx; least squares combines them (two
     cameras 90 degrees apart fix both components, one camera only the lateral
-    one, never the depth, which the silhouette does not show reliably).
+    one). Along a floor direction no camera sees sideways (the depth of a
+    single view), the point is instead pulled by ``depth_gain`` of the way
+    toward ``origin``, the floor point under the silhouette: that keeps a
+    single view's depth from drifting, without trusting one frame's noisy foot.
     """
     rows, rhs = [], []
     for cam, u0, u1 in zip(cameras, previous, current, strict=True):
@@ -103,7 +110,15 @@ def lateral_shift(
     if not rows:
         return np.zeros(2)
     A, b = np.array(rows), np.array(rhs)
-    s, *_ = np.linalg.lstsq(A, b, rcond=None)  # minimum-norm: no motion along unseen axes
+    s, _, rank, _ = np.linalg.lstsq(A, b, rcond=None)  # minimum-norm: no motion along unseen axes
+    if rank < 2 and origin is not None and depth_gain > 0:
+        n = np.array([-A[0, 1], A[0, 0]])  # the floor direction no camera sees sideways
+        # orient n away from the first seeing camera
+        cam = cameras[[u is not None for u in current].index(True)]
+        if np.dot(at[:2] - cam.center[:2], n) < 0:
+            n = -n
+        target = float(np.dot(origin - at[:2], n)) + near_foot_offset
+        s = s + depth_gain * target * n
     return s
 
 
@@ -184,7 +199,9 @@ class SequenceTracker:
             shift = np.zeros(self.ipf.offsets.shape[1])
             if self._columns is not None:
                 root = self.ipf.estimate[:3]
-                shift[:2] = lateral_shift(self.cameras, self._columns, columns, root)
+                shift[:2] = lateral_shift(
+                    self.cameras, self._columns, columns, root, origin, self.config.depth_gain
+                )
             Q = self.ipf.predict(shift)
             self.ipf.update(Q, self._weigh(obs, Q))
         self._columns = columns
