@@ -75,6 +75,7 @@ class StepOut(BaseModel):
 
     seq: int
     side: Literal["L", "R"] | None
+    bout: int | None
     heel_strike_s: float | None
     toe_off_s: float | None
     time_s: float | None
@@ -87,6 +88,7 @@ class StrideOut(BaseModel):
 
     seq: int
     side: Literal["L", "R"] | None
+    bout: int | None
     start_s: float | None
     end_s: float | None
     time_s: float | None
@@ -95,6 +97,8 @@ class StrideOut(BaseModel):
     stance_pct: float | None
     swing_pct: float | None
     double_support_pct: float | None
+    knee_rom_deg: float | None
+    hip_rom_deg: float | None
 
 
 class EpisodeDetail(EpisodeOut):

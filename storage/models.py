@@ -187,6 +187,7 @@ class Step(Base):
     episode_id: Mapped[int] = mapped_column(ForeignKey("episodes.id", ondelete="CASCADE"))
     seq: Mapped[int] = mapped_column(Integer)
     side: Mapped[str | None] = mapped_column(Text, nullable=True)
+    bout: Mapped[int | None] = mapped_column(Integer, nullable=True)
     heel_strike_s: Mapped[float | None] = _real()
     toe_off_s: Mapped[float | None] = _real()
     time_s: Mapped[float | None] = _real()
@@ -210,6 +211,7 @@ class Stride(Base):
     episode_id: Mapped[int] = mapped_column(ForeignKey("episodes.id", ondelete="CASCADE"))
     seq: Mapped[int] = mapped_column(Integer)
     side: Mapped[str | None] = mapped_column(Text, nullable=True)
+    bout: Mapped[int | None] = mapped_column(Integer, nullable=True)
     start_s: Mapped[float | None] = _real()
     end_s: Mapped[float | None] = _real()
     time_s: Mapped[float | None] = _real()
@@ -218,6 +220,8 @@ class Stride(Base):
     stance_pct: Mapped[float | None] = _real()
     swing_pct: Mapped[float | None] = _real()
     double_support_pct: Mapped[float | None] = _real()
+    knee_rom_deg: Mapped[float | None] = _real()
+    hip_rom_deg: Mapped[float | None] = _real()
 
     episode: Mapped[Episode] = relationship(back_populates="stride_rows")
 
@@ -226,6 +230,7 @@ class Stride(Base):
 STEP_FIELDS: tuple[str, ...] = (
     "seq",
     "side",
+    "bout",
     "heel_strike_s",
     "toe_off_s",
     "time_s",
@@ -235,6 +240,7 @@ STEP_FIELDS: tuple[str, ...] = (
 STRIDE_FIELDS: tuple[str, ...] = (
     "seq",
     "side",
+    "bout",
     "start_s",
     "end_s",
     "time_s",
@@ -243,7 +249,11 @@ STRIDE_FIELDS: tuple[str, ...] = (
     "stance_pct",
     "swing_pct",
     "double_support_pct",
+    "knee_rom_deg",
+    "hip_rom_deg",
 )
+#: Per-row keys that are whole numbers.
+INTEGER_ROW_FIELDS: frozenset[str] = frozenset({"seq", "bout"})
 
 
 class DailySummary(Base):

@@ -16,12 +16,13 @@
         strides=[{"side": "L", "start_s": 0.52, "end_s": 1.64, "time_s": 1.12, ...}, ...],
     )
 
-Step keys: ``seq, side ("L"/"R"), heel_strike_s, toe_off_s, time_s, length_m, width_m``;
-stride keys: ``seq, side, start_s, end_s, time_s, length_m, speed_mps, stance_pct,
-swing_pct, double_support_pct`` (times in seconds from the episode start; ``seq`` defaults
-to the position in the list). Any key may be missing or None. Unknown keys are errors that
-name the accepted ones, so a renamed key cannot silently vanish. NaN means "not measured"
-and is stored as null; infinities are errors.
+Step keys: ``seq, side ("L"/"R"), bout, heel_strike_s, toe_off_s, time_s, length_m,
+width_m``; stride keys: ``seq, side, bout, start_s, end_s, time_s, length_m, speed_mps,
+stance_pct, swing_pct, double_support_pct, knee_rom_deg, hip_rom_deg`` (times in seconds
+from the episode start; ``seq`` defaults to the position in the list; ``bout`` is the
+straight walking bout the row belongs to). Any key may be missing or None. Unknown keys
+are errors that name the accepted ones, so a renamed key cannot silently vanish. NaN means
+"not measured" and is stored as null; infinities are errors.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from gaitwatch.storage.models import (
     EPISODE_STATUSES,
     GAIT_KEYS,
     INTEGER_GAIT_KEYS,
+    INTEGER_ROW_FIELDS,
     NAME_MAX,
     REASON_MAX,
     STEP_FIELDS,
@@ -84,6 +86,8 @@ def _rows(kind: str, rows: list[dict[str, Any]], fields: tuple[str, ...]) -> lis
                 out[key] = value
             elif key == "seq":
                 out[key] = position if value is None else _number("seq", value, integer=True)
+            elif key in INTEGER_ROW_FIELDS:
+                out[key] = _number(f"{kind}[{position}].{key}", value, integer=True)
             else:
                 out[key] = _number(f"{kind}[{position}].{key}", value, integer=False)
         clean.append(out)

@@ -97,6 +97,7 @@ def test_episode_detail_has_steps_and_strides(client: httpx.Client, seeded: Seed
     assert [s["seq"] for s in body["steps"]] == list(range(8))
     assert body["steps"][0]["side"] == "L" and body["steps"][0]["length_m"] > 0.5
     assert body["strides"][0]["time_s"] == pytest.approx(2 * body["steps"][0]["time_s"])
+    assert body["strides"][0]["bout"] == 0 and 50 < body["strides"][0]["knee_rom_deg"] < 60
 
 
 def test_unknown_and_bad_episode_ids(client: httpx.Client) -> None:

@@ -35,6 +35,7 @@ def make_episode(
         steps.append(
             {
                 "side": "L" if i % 2 == 0 else "R",
+                "bout": 0,
                 "heel_strike_s": t,
                 "toe_off_s": t + 0.65 * 2 * step_time,
                 "time_s": step_time,
@@ -54,6 +55,9 @@ def make_episode(
             "stance_pct": 62.0,
             "swing_pct": 38.0,
             "double_support_pct": 24.0,
+            "bout": 0,
+            "knee_rom_deg": 55.0 + rng.normal(0.0, 1.0),
+            "hip_rom_deg": 38.0 + rng.normal(0.0, 1.0),
         }
         for i in range(n_steps - 2)
     ]

@@ -49,10 +49,10 @@ def test_connection_pragmas(db: Database) -> None:
 
 
 def test_open_migrates_to_head_and_is_idempotent(db: Database, db_path: Path) -> None:
-    assert head_revision() == "0002"
-    assert db.revision() == "0002"
+    assert head_revision() == "0003"
+    assert db.revision() == "0003"
     again = open_database(db_path)
-    assert again.revision() == "0002"
+    assert again.revision() == "0003"
     again.close()
 
 
@@ -103,6 +103,7 @@ def test_upgrade_of_a_database_made_by_the_first_revision(db_path: Path) -> None
         assert episode is not None
         assert episode.start_utc == datetime(2026, 11, 30, 9, 0, tzinfo=UTC)
         assert [s.length_m for s in episode.step_rows] == [0.55, 0.57]
+        assert [s.bout for s in episode.step_rows] == [None, None]  # column added by 0003
         assert episode.gait()["speed_mps"] == 0.95
         report = compute_nightly_report(session=session, day=date(2026, 11, 30), tz=UTC)
         assert report.medians["speed_mps"] == 0.95

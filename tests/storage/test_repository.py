@@ -39,6 +39,10 @@ def test_round_trip_of_an_episode_with_steps_and_strides(db: Database) -> None:
             [s["length_m"] for s in created.steps]
         )
         assert len(episode.stride_rows) == 7
+        assert {s.bout for s in episode.step_rows} == {0}
+        assert episode.stride_rows[0].knee_rom_deg == pytest.approx(
+            created.strides[0]["knee_rom_deg"]
+        )
 
 
 def test_numpy_values_nan_and_quality_in_gait(db: Database) -> None:
