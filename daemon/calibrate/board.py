@@ -11,8 +11,9 @@ pattern, x to the right along the first row, y down the page, z into the page.
 
 Printing: the PNG carries its resolution in a ``pHYs`` chunk and the PDF places
 the OpenCV-rendered image at exactly the stated physical size on an A4 page
-(or a page fitted to the board when it does not fit A4), so "print at 100 %"
-gives squares of the stated side. Users should still measure one square.
+(or a page fitted to the board when it does not fit A4, or, with tiling, on
+A4 sheets of whole squares to tape together), so "print at 100 %" gives
+squares of the stated side. Users should still measure one square.
 """
 
 from __future__ import annotations
@@ -186,30 +187,64 @@ def page_mm(board_mm: tuple[float, float]) -> tuple[float, float]:
     return bw + 2 * PAGE_MARGIN_MM, bh + 2 * PAGE_MARGIN_MM
 
 
-def _pdf(img: NDArray[np.uint8], board_mm: tuple[float, float]) -> bytes:
-    """A one-page PDF showing ``img`` (grey) at exactly ``board_mm``, centred on the page."""
-    page_w, page_h = (v * PT_PER_MM for v in page_mm(board_mm))
-    w_pt, h_pt = (v * PT_PER_MM for v in board_mm)
-    x0, y0 = (page_w - w_pt) / 2, (page_h - h_pt) / 2
-    h, w = img.shape
-    pixels = zlib.compress(img.tobytes(), 9)
-    content = f"q {w_pt:.4f} 0 0 {h_pt:.4f} {x0:.4f} {y0:.4f} cm /Im0 Do Q".encode()
+@dataclass(frozen=True)
+class PdfPage:
+    """One PDF page: a grey image placed at an exact physical size, and a caption.
+
+    ``place_mm`` is ``(x, y, width, height)`` of the image from the page's
+    bottom-left corner, millimetres (PDF's own origin).
+    """
+
+    size_mm: tuple[float, float]
+    image: NDArray[np.uint8]
+    place_mm: tuple[float, float, float, float]
+    caption: tuple[str, ...] = ()
+
+
+def _pdf_text(text: str) -> str:
+    ascii_text = text.encode("ascii", "replace").decode("ascii")
+    return ascii_text.replace("\\", "\\\\").replace("(", "\\(").replace(")", "\\)")
+
+
+def _pdf(pages: list[PdfPage]) -> bytes:
+    """A PDF of ``pages``: lossless (Flate) grey images at exact sizes, Helvetica captions."""
+    n = len(pages)
+    first = 4  # objects 1-3: catalog, page tree, font; then 3 per page
+    kids = " ".join(f"{first + 3 * k} 0 R" for k in range(n))
     objects = [
         b"<< /Type /Catalog /Pages 2 0 R >>",
-        b"<< /Type /Pages /Kids [3 0 R] /Count 1 >>",
-        (
-            f"<< /Type /Page /Parent 2 0 R /MediaBox [0 0 {page_w:.4f} {page_h:.4f}] "
-            f"/Resources << /XObject << /Im0 4 0 R >> >> /Contents 5 0 R >>"
-        ).encode(),
-        (
-            f"<< /Type /XObject /Subtype /Image /Width {w} /Height {h} /ColorSpace /DeviceGray "
-            f"/BitsPerComponent 8 /Interpolate false /Filter /FlateDecode "
-            f"/Length {len(pixels)} >>\nstream\n"
-        ).encode()
-        + pixels
-        + b"\nendstream",
-        f"<< /Length {len(content)} >>\nstream\n".encode() + content + b"\nendstream",
+        f"<< /Type /Pages /Kids [{kids}] /Count {n} >>".encode(),
+        b"<< /Type /Font /Subtype /Type1 /BaseFont /Helvetica >>",
     ]
+    for k, page in enumerate(pages):
+        pw, ph = (v * PT_PER_MM for v in page.size_mm)
+        x, y, w, h = (v * PT_PER_MM for v in page.place_mm)
+        rows, cols = page.image.shape
+        pixels = zlib.compress(page.image.tobytes(), 9)
+        content = f"q {w:.4f} 0 0 {h:.4f} {x:.4f} {y:.4f} cm /Im0 Do Q".encode()
+        for line_no, line in enumerate(page.caption):
+            ty = y - (4.0 + 3.5 * line_no) * PT_PER_MM
+            content += f"\nBT /F1 8 Tf {x:.4f} {ty:.4f} Td ({_pdf_text(line)}) Tj ET".encode()
+        obj = first + 3 * k
+        objects.append(
+            (
+                f"<< /Type /Page /Parent 2 0 R /MediaBox [0 0 {pw:.4f} {ph:.4f}] "
+                f"/Resources << /XObject << /Im0 {obj + 1} 0 R >> /Font << /F1 3 0 R >> >> "
+                f"/Contents {obj + 2} 0 R >>"
+            ).encode()
+        )
+        objects.append(
+            (
+                f"<< /Type /XObject /Subtype /Image /Width {cols} /Height {rows} "
+                f"/ColorSpace /DeviceGray /BitsPerComponent 8 /Interpolate false "
+                f"/Filter /FlateDecode /Length {len(pixels)} >>\nstream\n"
+            ).encode()
+            + pixels
+            + b"\nendstream"
+        )
+        objects.append(
+            f"<< /Length {len(content)} >>\nstream\n".encode() + content + b"\nendstream"
+        )
     out = bytearray(b"%PDF-1.4\n%\xe2\xe3\xcf\xd3\n")
     offsets = []
     for i, body in enumerate(objects, start=1):
@@ -224,8 +259,71 @@ def _pdf(img: NDArray[np.uint8], board_mm: tuple[float, float]) -> bytes:
     return bytes(out)
 
 
-def write_board(spec: BoardSpec, path: Path, dpi: float = 300.0) -> tuple[int, float]:
+def single_page(spec: BoardSpec, img: NDArray[np.uint8]) -> list[PdfPage]:
+    """The whole board centred on one page (A4 when it fits, else a fitted page)."""
+    bw, bh = (v * 1000 for v in spec.size_m)
+    pw, ph = page_mm((bw, bh))
+    return [PdfPage((pw, ph), img, ((pw - bw) / 2, (ph - bh) / 2, bw, bh))]
+
+
+def tile_pages(spec: BoardSpec, img: NDArray[np.uint8], px: int) -> list[PdfPage]:
+    """The board cut into A4 pages of whole squares, to trim and tape together.
+
+    Each page holds a block of whole squares at the top left of the page,
+    10 mm in, and a caption naming its place; cutting along the pattern
+    edge where blocks meet and butting them rebuilds the board.
+    """
+    sq = spec.square_m * 1000
+    margin, caption = 10.0, 10.0
+    best: tuple[int, tuple[float, float], int, int] | None = None
+    for pw, ph in (A4_MM[::-1], A4_MM):
+        tx = int((pw - 2 * margin) // sq)
+        ty = int((ph - 2 * margin - caption) // sq)
+        if tx < 1 or ty < 1:
+            continue
+        n = -(-spec.squares[0] // tx) * -(-spec.squares[1] // ty)
+        if best is None or n < best[0]:
+            best = (n, (pw, ph), tx, ty)
+    if best is None:
+        raise BoardError(f"board: a {sq:g} mm square does not fit on an A4 page")
+    _, (pw, ph), tx, ty = best
+    cols, rows = -(-spec.squares[0] // tx), -(-spec.squares[1] // ty)
+    pages = []
+    for r in range(rows):
+        for c in range(cols):
+            x0, y0 = c * tx, r * ty
+            nx, ny = min(tx, spec.squares[0] - x0), min(ty, spec.squares[1] - y0)
+            tile = np.ascontiguousarray(img[y0 * px : (y0 + ny) * px, x0 * px : (x0 + nx) * px])
+            joins = [
+                side
+                for side, ok in (
+                    ("left", c > 0),
+                    ("right", c < cols - 1),
+                    ("top", r > 0),
+                    ("bottom", r < rows - 1),
+                )
+                if ok
+            ]
+            text = (
+                f"{spec.text}: sheet {r * cols + c + 1} of {rows * cols}, row {r + 1}/{rows} "
+                f"(from the top), column {c + 1}/{cols} (from the left).",
+                f"Trim exactly along the pattern edge at the {', '.join(joins)}; butt the "
+                f"sheets edge to edge, tape them on the back, lay the board flat.",
+            )
+            w, h = nx * sq, ny * sq
+            pages.append(PdfPage((pw, ph), tile, (margin, ph - margin - h, w, h), text))
+    return pages
+
+
+def write_board(
+    spec: BoardSpec, path: Path, dpi: float = 300.0, tile: bool = False
+) -> tuple[int, float, int]:
     """Write the printable board to ``path`` (``.png`` or ``.pdf``).
+
+    Parameters
+    ----------
+    tile : bool
+        PDF only: cut a board larger than A4 into A4 sheets (`tile_pages`).
 
     Returns
     -------
@@ -233,20 +331,27 @@ def write_board(spec: BoardSpec, path: Path, dpi: float = 300.0) -> tuple[int, f
         Pixels per square in the written image.
     dpi : float
         The exact resolution at which it prints at the stated size.
+    pages : int
+        Pages written (1 for a PNG).
     """
     px = max(8, round(spec.square_m * 1000 / MM_PER_INCH * dpi))
     img = render_board(spec, px)
     exact_dpi = px / (spec.square_m * 1000 / MM_PER_INCH)
     suffix = path.suffix.lower()
+    pages = 1
     if suffix == ".png":
+        if tile:
+            raise BoardError("board: --tile makes A4 sheets, so it needs a .pdf output")
         data = _png_with_dpi(img, round(px / spec.square_m))
     elif suffix == ".pdf":
-        data = _pdf(img, (spec.size_m[0] * 1000, spec.size_m[1] * 1000))
+        sheets = tile_pages(spec, img, px) if tile else single_page(spec, img)
+        pages = len(sheets)
+        data = _pdf(sheets)
     else:
         raise BoardError(f"board: output must end in .png or .pdf, got {path.name!r}")
     path.write_bytes(data)
-    logger.info("wrote %s (%d px per square, %.1f dpi)", path, px, exact_dpi)
-    return px, exact_dpi
+    logger.info("wrote %s (%d px per square, %.1f dpi, %d pages)", path, px, exact_dpi, pages)
+    return px, exact_dpi, pages
 
 
 @dataclass(frozen=True)

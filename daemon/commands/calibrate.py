@@ -97,6 +97,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("board", parents=[board], help="write a printable board (PDF or PNG)")
     p.add_argument("--out", required=True, type=Path, help="board.pdf (A4) or board.png")
     p.add_argument("--dpi", type=float, default=300.0, help="image resolution (default 300)")
+    p.add_argument(
+        "--tile", action="store_true", help="PDF: a board larger than A4 on A4 sheets to tape"
+    )
     p.set_defaults(_step=_run_board)
 
     p = sub.add_parser(
@@ -147,17 +150,21 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_board(args: argparse.Namespace) -> int:
     spec = board_spec(args)
-    px, dpi = write_board(spec, args.out, args.dpi)
+    px, dpi, pages = write_board(spec, args.out, args.dpi, tile=args.tile)
     w, h = (v * 1000 for v in spec.size_m)
-    if args.out.suffix.lower() == ".pdf":
+    if args.out.suffix.lower() != ".pdf":
+        kind = "PNG with its DPI set"
+    elif args.tile:
+        kind = f"PDF, {pages} A4 sheets to trim and tape together"
+    else:
         pw, ph = page_mm((w, h))
         kind = f"PDF, page {pw:g} x {ph:g} mm" + (" = A4" if {pw, ph} == set(A4_MM) else "")
-    else:
-        kind = "PNG with its DPI set"
     print(
         f"wrote {args.out} ({kind}): {spec.squares[0]}x{spec.squares[1]} squares, "
         f"{w:g} x {h:g} mm, {px} px per square at {dpi:.1f} dpi"
     )
+    if args.out.suffix.lower() == ".pdf" and not args.tile and "A4" not in kind:
+        print("the board is larger than A4: have it printed at that size, or add --tile")
     print(
         f"print at 100 % (no 'fit to page'), check that a square measures "
         f"{spec.square_m * 1000:g} mm, and give the other steps: --board {spec.text}"

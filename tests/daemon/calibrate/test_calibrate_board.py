@@ -55,7 +55,7 @@ def test_blank_image_detects_nothing() -> None:
 
 def test_png_carries_its_dpi(tmp_path: Path) -> None:
     spec = BoardSpec()
-    px, dpi = write_board(spec, tmp_path / "b.png", dpi=200)
+    px, dpi, _ = write_board(spec, tmp_path / "b.png", dpi=200)
     data = (tmp_path / "b.png").read_bytes()
     i = data.index(b"pHYs")
     ppm_x, ppm_y, unit = struct.unpack(">IIB", data[i + 4 : i + 13])
@@ -69,7 +69,8 @@ def test_png_carries_its_dpi(tmp_path: Path) -> None:
 
 def test_pdf_places_the_image_at_the_physical_size(tmp_path: Path) -> None:
     spec = BoardSpec()
-    px, _ = write_board(spec, tmp_path / "b.pdf", dpi=100)
+    px, _, pages = write_board(spec, tmp_path / "b.pdf", dpi=100)
+    assert pages == 1
     pdf = (tmp_path / "b.pdf").read_bytes()
     assert pdf.startswith(b"%PDF-1.4") and pdf.rstrip().endswith(b"%%EOF")
     # the xref table points at each object
@@ -97,3 +98,31 @@ def test_large_board_gets_a_fitted_page_and_bad_suffix_is_refused(tmp_path: Path
     assert media[2] / 72 * 25.4 == pytest.approx(570.0, abs=0.01)
     with pytest.raises(BoardError, match=".png or .pdf"):
         write_board(spec, tmp_path / "b.jpg")
+
+
+def test_tiled_pdf_rebuilds_the_board_from_a4_sheets(tmp_path: Path) -> None:
+    spec = parse_board("7x5:80:60")
+    px, _, pages = write_board(spec, tmp_path / "t.pdf", dpi=40, tile=True)
+    assert pages == 8  # portrait sheets of 2x3 squares: 4 columns x 2 rows
+    pdf = (tmp_path / "t.pdf").read_bytes()
+    assert b"/Count 8" in pdf
+    medias = re.findall(rb"/MediaBox \[0 0 ([\d.]+) ([\d.]+)\]", pdf)
+    assert {(round(float(w) / 72 * 25.4), round(float(h) / 72 * 25.4)) for w, h in medias} == {
+        (210, 297)
+    }
+    tiles = []
+    for m in re.finditer(rb"/Width (\d+) /Height (\d+).*?/Length (\d+) >>\nstream\n", pdf, re.S):
+        w, h, n = (int(v) for v in m.groups())
+        tiles.append(
+            np.frombuffer(zlib.decompress(pdf[m.end() : m.end() + n]), np.uint8).reshape(h, w)
+        )
+    sizes = [
+        [float(v) / 72 * 25.4 for v in c.split()[:4:3]] for c in re.findall(rb"q ([\d. ]+) cm", pdf)
+    ]
+    assert sizes[0] == pytest.approx([160.0, 240.0], abs=1e-3)  # 2 x 3 squares of 80 mm
+    assert sizes[3] == pytest.approx([80.0, 240.0], abs=1e-3)  # the last column has one square
+    rows = [np.hstack(tiles[r * 4 : r * 4 + 4]) for r in range(2)]
+    assert np.array_equal(np.vstack(rows), render_board(spec, px))
+    assert b"sheet 1 of 8, row 1/2" in pdf and b"at the right, bottom" in pdf
+    with pytest.raises(BoardError, match="needs a .pdf"):
+        write_board(spec, tmp_path / "t.png", tile=True)

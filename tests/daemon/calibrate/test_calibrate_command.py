@@ -48,6 +48,11 @@ def test_board_command_writes_a_pdf(tmp_path: Path, capsys: pytest.CaptureFixtur
     out = capsys.readouterr().out
     assert "page 297 x 210 mm = A4" in out and "--board 7x5:40:30:DICT_5X5_100" in out
     assert (tmp_path / "b.pdf").read_bytes().startswith(b"%PDF")
+    big = ["--board", "7x5:80:60", "--dpi", "30"]
+    assert main(["calibrate", "board", "--out", str(tmp_path / "big.pdf"), *big]) == 0
+    assert "larger than A4" in capsys.readouterr().out
+    assert main(["calibrate", "board", "--out", str(tmp_path / "t.pdf"), *big, "--tile"]) == 0
+    assert "8 A4 sheets to trim and tape together" in capsys.readouterr().out
 
 
 def test_two_cameras_intrinsics_floor_and_check(
