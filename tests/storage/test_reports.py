@@ -166,3 +166,12 @@ def test_report_command_prints_for_a_person_and_as_json(
     assert cli_main(["report", "--database", str(tmp_path / "none.db")]) == 2
     assert "no database at" in capsys.readouterr().err
     assert not (tmp_path / "none.db").exists()
+
+
+def test_local_timezone_follows_tz(monkeypatch: pytest.MonkeyPatch) -> None:
+    from gaitwatch.storage.summaries import local_timezone, timezone_name
+
+    monkeypatch.setenv("TZ", "America/Chicago")
+    assert timezone_name(local_timezone()) == "America/Chicago"
+    monkeypatch.setenv("TZ", ":Asia/Tokyo")
+    assert timezone_name(local_timezone()) == "Asia/Tokyo"
