@@ -43,10 +43,19 @@ class ReportError(Exception):
     """A problem with the command's input, printed as one line."""
 
 
+def _day(text: str) -> date:
+    try:
+        return date.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a date; write it YYYY-MM-DD, e.g. 2026-12-01"
+        ) from None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--date",
-        type=date.fromisoformat,
+        type=_day,
         metavar="YYYY-MM-DD",
         help="local day (default: yesterday)",
     )

@@ -166,6 +166,9 @@ def test_report_command_prints_for_a_person_and_as_json(
     assert cli_main(["report", "--database", str(tmp_path / "none.db")]) == 2
     assert "no database at" in capsys.readouterr().err
     assert not (tmp_path / "none.db").exists()
+    with pytest.raises(SystemExit):
+        cli_main(["report", "--database", str(db_path), "--date", "2026-13-01"])
+    assert "is not a date; write it YYYY-MM-DD" in capsys.readouterr().err
 
 
 def test_local_timezone_follows_tz(monkeypatch: pytest.MonkeyPatch) -> None:
