@@ -104,9 +104,11 @@ def _row(item: Any) -> dict[str, Any]:
 
 
 _SIDE = {"left": "L", "right": "R", "l": "L", "r": "R", "L": "L", "R": "R"}
-STEP_KEYS = ("side", "heel_strike_s", "toe_off_s", "time_s", "length_m", "width_m")
+# the row keys of storage (gaitwatch.storage.models STEP_FIELDS / STRIDE_FIELDS, less seq)
+STEP_KEYS = ("side", "bout", "heel_strike_s", "toe_off_s", "time_s", "length_m", "width_m")
 STRIDE_KEYS = (
     "side",
+    "bout",
     "start_s",
     "end_s",
     "time_s",
@@ -115,12 +117,14 @@ STRIDE_KEYS = (
     "stance_pct",
     "swing_pct",
     "double_support_pct",
+    "knee_rom_deg",
+    "hip_rom_deg",
 )
 
 
 def step_row(step: Mapping[str, Any]) -> dict[str, Any]:
     """A gait step (``foot``, ``start_s``, ``end_s`` = the heel strike ending it, ...)
-    as the storage row (``side``, ``heel_strike_s``, ...); extra diagnostics are dropped."""
+    as the storage row (``side``, ``heel_strike_s``, ...); other keys are dropped."""
     row = dict(step)
     out: dict[str, Any] = {k: row.get(k) for k in STEP_KEYS}
     out["side"] = _SIDE.get(str(row.get("foot", row.get("side"))), None)
@@ -130,7 +134,7 @@ def step_row(step: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def stride_row(stride: Mapping[str, Any]) -> dict[str, Any]:
-    """A gait stride as the storage row; the per-stride ROMs and bout number are dropped."""
+    """A gait stride (``foot``, ...) as the storage row (``side``, ...)."""
     row = dict(stride)
     out: dict[str, Any] = {k: row.get(k) for k in STRIDE_KEYS}
     out["side"] = _SIDE.get(str(row.get("foot", row.get("side"))), None)

@@ -124,11 +124,16 @@ def test_gait_rows_become_storage_rows() -> None:
     step = {"foot": "left", "bout": 0, "start_s": 0.5, "end_s": 1.02, "time_s": 0.52,
             "length_m": 0.6, "width_m": 0.1}  # fmt: skip
     assert step_row(step) == {
-        "side": "L", "heel_strike_s": 1.02, "toe_off_s": None, "time_s": 0.52,
+        "side": "L", "bout": 0, "heel_strike_s": 1.02, "toe_off_s": None, "time_s": 0.52,
         "length_m": 0.6, "width_m": 0.1,
     }  # fmt: skip
     stride = {"foot": "right", "bout": 0, "start_s": 0.5, "end_s": 1.6, "time_s": 1.1,
               "length_m": 1.3, "speed_mps": 1.2, "stance_pct": 61.0, "swing_pct": 39.0,
               "double_support_pct": 22.0, "knee_rom_deg": 55.0, "hip_rom_deg": 40.0}  # fmt: skip
     row = stride_row(stride)
-    assert row["side"] == "R" and row["speed_mps"] == 1.2 and "knee_rom_deg" not in row
+    assert row["side"] == "R" and row["speed_mps"] == 1.2 and row["knee_rom_deg"] == 55.0
+    assert "foot" not in row
+    from gaitwatch.storage.models import STEP_FIELDS, STRIDE_FIELDS
+
+    assert set(step_row(step)) == set(STEP_FIELDS) - {"seq"}
+    assert set(row) == set(STRIDE_FIELDS) - {"seq"}

@@ -159,14 +159,16 @@ def test_bad_params_are_refused() -> None:
         SegmentationParams(work_width=4)
 
 
-def _video_frames(path: Path, last: int) -> list[np.ndarray]:
+def _video_frames(path: Path, last: int, every: int = 1) -> list[np.ndarray]:
+    """Frames 0, every, 2 * every ... up to `last` (the others are only grabbed: quicker)."""
     cap = cv2.VideoCapture(str(path))
     frames = []
-    while len(frames) <= last:
-        ok, f = cap.read()
+    for i in range(last + 1):
+        ok = cap.grab()
         if not ok:
             break
-        frames.append(f)
+        if i % every == 0:
+            frames.append(cap.retrieve()[1])
     cap.release()
     return frames
 
@@ -201,12 +203,12 @@ def test_sarwesh_side_view_walker_is_found() -> None:
 def test_sports2d_walker_is_found() -> None:
     path = DATA / "video-sports2d-demo" / "demo.mp4"
     _require(path)
-    frames = _video_frames(path, 120)
+    frames = _video_frames(path, 120, every=2)  # 15 fps is plenty for the background model
     ext = SilhouetteExtractor()
     found_before_entry = 0
     for i, f in enumerate(frames):
         ext.apply(f)
-        found_before_entry += i < 25 and ext.last is not None
+        found_before_entry += 2 * i < 25 and ext.last is not None
     assert found_before_entry == 0  # the walker enters around frame 30
     info = ext.last
     assert info is not None
