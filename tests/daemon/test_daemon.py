@@ -10,13 +10,17 @@ database holds no blob).
 from __future__ import annotations
 
 import os
+import shutil
 import signal
+import socket
 import sqlite3
 import subprocess
 import sys
 import tempfile
 import time
+from datetime import datetime, timedelta
 from pathlib import Path
+from zoneinfo import ZoneInfo
 
 import httpx
 import pytest
@@ -24,6 +28,9 @@ from daemon_scene import write_walk_video
 
 from gaitwatch.daemon.app import Daemon
 from gaitwatch.daemon.config import load_config
+from gaitwatch.storage.db import open_database
+from gaitwatch.storage.repository import record_episode
+from gaitwatch.storage.schemas import EpisodeCreate
 
 pytestmark = pytest.mark.slow
 
@@ -133,8 +140,27 @@ def test_walk_measured_stored_served_and_nothing_else_written(
     _assert_no_blob(db)
 
 
-def test_empty_room_gives_no_episode(scenes: Path, tmp_path: Path) -> None:
-    daemon = Daemon(load_config(_config(tmp_path, scenes, "empty.avi", extra=FAST_TRACKER)))
+def test_empty_room_gives_no_episode_and_missed_reports_are_caught_up(
+    scenes: Path, tmp_path: Path
+) -> None:
+    cfg = load_config(
+        _config(tmp_path, scenes, "empty.avi", extra='[reports]\ntimezone = "Europe/Paris"\n')
+    )
+    # the database already holds a walk of two days ago, whose nightly reports never ran
+    tz = ZoneInfo("Europe/Paris")
+    two_days_ago = datetime.now(tz).replace(hour=10, minute=0) - timedelta(days=2)
+    (tmp_path / "state").mkdir()
+    db = open_database(tmp_path / "state" / "gaitwatch.db")
+    with db.session(write=True) as session:
+        record_episode(
+            session=session,
+            episode=EpisodeCreate(
+                camera="hallway", start=two_days_ago, end=two_days_ago + timedelta(seconds=5),
+                status="measured", gait={"speed_mps": 1.1, "steps": 6},
+            ),
+        )  # fmt: skip
+    db.close()
+    daemon = Daemon(cfg)
     daemon.start()
     try:
         assert daemon.wait_idle(120)
@@ -143,7 +169,11 @@ def test_empty_room_gives_no_episode(scenes: Path, tmp_path: Path) -> None:
         assert h["episodes_seen"] == 0
     finally:
         daemon.stop()
-    assert _rows(tmp_path / "state" / "gaitwatch.db", "SELECT count(*) FROM episodes") == [(0,)]
+    dbf = tmp_path / "state" / "gaitwatch.db"
+    assert _rows(dbf, "SELECT count(*) FROM episodes") == [(1,)]
+    days = [r[0] for r in _rows(dbf, "SELECT day FROM nightly_reports ORDER BY day")]
+    first = two_days_ago.date()
+    assert days == [str(first), str(first + timedelta(days=1))]  # up to yesterday
 
 
 def test_source_that_errors_is_reported_and_the_api_stays_up(scenes: Path, tmp_path: Path) -> None:
@@ -195,11 +225,16 @@ def test_sigterm_mid_episode_exits_0_with_nothing_half_written(
         # may finish (stop_timeout_s = 0), so the episode must be recorded interrupted
         extra="[episodes]\nmin_duration_s = 0.1\n[workers]\nstop_timeout_s = 0\n" + FAST_TRACKER,
     )
+    sd_dir = Path(tempfile.mkdtemp(prefix="gw-sd-", dir="/tmp"))  # AF_UNIX paths are short
+    sd = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sd.bind(str(sd_dir / "notify"))
+    env = {**os.environ, "NOTIFY_SOCKET": str(sd_dir / "notify"), "WATCHDOG_USEC": "2000000"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "gaitwatch.daemon", "run", "--config", str(cfg)],
         stderr=subprocess.PIPE,
         text=True,
         cwd=tmp_path,
+        env=env,
     )
     log: list[str] = []
     try:
@@ -217,6 +252,17 @@ def test_sigterm_mid_episode_exits_0_with_nothing_half_written(
             proc.kill()
     log.append(rest)
     assert proc.returncode == 0, "".join(log)
+    sd.setblocking(False)
+    notes = []
+    while True:
+        try:
+            notes.append(sd.recv(4096).decode())
+        except BlockingIOError:
+            break
+    sd.close()
+    shutil.rmtree(sd_dir)
+    assert notes[0].startswith("READY=1\nSTATUS=hallway")
+    assert notes[-1] == "STOPPING=1"
     # closed cleanly: SQLite removed its WAL; only the database and the token remain
     assert _files(tmp_path / "state") == {"gaitwatch.db", "api-token"}
     db = tmp_path / "state" / "gaitwatch.db"
