@@ -3,12 +3,15 @@
 The pipeline of `analyze_gait`, in order:
 
 1. **legs re-labelled by continuity** (`legs.fix_leg_swaps`), on the raw
-   points, so a tracker's left/right swap cannot make phantom steps;
-2. **gaps** up to `MAX_GAP_S` interpolated, longer ones left NaN; a
-   zero-phase Gaussian low-pass (`SMOOTH_SIGMA_S`, about 5 Hz) on every point;
+   points, so a tracker's short left/right swap cannot make phantom steps;
+2. **gaps** up to `MAX_GAP_S` interpolated, longer ones left NaN;
 3. **treadmill** recognised (pelvis still, feet sweeping) unless told;
 4. **straight bouts** (`bouts.find_bouts`): turning and standing frames are
    not measured;
+4b. in each bout the **leg labels rebuilt from the feet's crossings**
+   (`legs.crossing_swaps`): a side-view tracker swaps legs at will, but
+   where its two feet are is what it sees; then a zero-phase Gaussian
+   low-pass (`SMOOTH_SIGMA_S`, about 5 Hz) on every point;
 5. **events** per bout by Zeni's coordinate method refined by heel velocity
    (`events.detect_events`);
 6. **steps, strides and the episode parameters** (`parameters`).
@@ -35,7 +38,7 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.gait.bouts import Bout, find_bouts, horizontal_velocity, is_treadmill
 from gaitwatch.tracker.gait.events import Event, detect_events
-from gaitwatch.tracker.gait.legs import fix_leg_swaps
+from gaitwatch.tracker.gait.legs import apply_swap, crossing_swaps, fix_leg_swaps
 from gaitwatch.tracker.gait.parameters import PARAMETER_KEYS, build_rows, episode_parameters
 from gaitwatch.tracker.gait.signal import fill_gaps, smooth
 
@@ -125,6 +128,7 @@ def analyze_gait(
     belt_speed_mps: float | None = None,
     treadmill: bool | None = None,
     refine_events: bool = True,
+    relabel_crossings: bool = True,
 ) -> GaitAnalysis:
     """Gait events, steps, strides and the section-5 parameters of one episode.
 
@@ -145,6 +149,9 @@ def analyze_gait(
         Force the treadmill decision (default: detected from the pelvis).
     refine_events : bool
         Refine Zeni's heel strikes by heel velocity (`events`).
+    relabel_crossings : bool
+        Rebuild the leg labels from the feet's crossings in each bout
+        (`legs.crossing_swaps`); off, only the continuity re-labelling runs.
 
     Returns
     -------
@@ -164,15 +171,31 @@ def analyze_gait(
     raw = _prepare(points, T)
     fixed, swapped = fix_leg_swaps(raw)
     max_gap = int(round(MAX_GAP_S * fps))
-    P = {k: smooth(fill_gaps(v, max_gap), SMOOTH_SIGMA_S * fps) for k, v in fixed.items()}
-    sac = P["sacrum"]
-    heel = {"left": P["l_heel"], "right": P["r_heel"]}
-    toe = {"left": P["l_toe"], "right": P["r_toe"]}
+    F = {k: fill_gaps(v, max_gap) for k, v in fixed.items()}
+    sigma = SMOOTH_SIGMA_S * fps
+    sac = smooth(F["sacrum"], sigma)
     if treadmill is None:
-        treadmill = is_treadmill(sac, [heel["left"], heel["right"]], fps)
-    foot_axis = np.concatenate([(toe[f] - heel[f])[:, :2] for f in heel], axis=0)
+        treadmill = is_treadmill(sac, [F["l_heel"], F["r_heel"]], fps)
+    foot_axis = np.concatenate(
+        [(F[f"{s}_toe"] - F[f"{s}_heel"])[:, :2] for s in ("l", "r")], axis=0
+    )
     bouts: list[Bout]
     bouts, turning = find_bouts(sac, fps, treadmill=treadmill, foot_axis=foot_axis)
+    # Rebuild the leg labels from the feet's crossings in every straight bout.
+    crossings = 0
+    if relabel_crossings:
+        for b in bouts:
+            sl = slice(b.start, b.stop)
+            sw, nc = crossing_swaps(F["l_ankle"][sl], F["r_ankle"][sl], b.forward, fps)
+            crossings += nc
+            frames = np.zeros(T, dtype=bool)
+            frames[sl] = sw
+            apply_swap(F, frames)
+            swapped = swapped ^ frames
+    P = {k: smooth(v, sigma) for k, v in F.items()}
+    P["sacrum"] = sac
+    heel = {"left": P["l_heel"], "right": P["r_heel"]}
+    toe = {"left": P["l_toe"], "right": P["r_toe"]}
     events: list[Event] = detect_events(heel, toe, sac, bouts, fps, refine=refine_events)
     legs = {
         foot: {j: P[f"{foot[0]}_{j}"] for j in ("hip", "knee", "ankle")} for foot in heel
@@ -224,12 +247,13 @@ def _quality(
     n_strides: int,
     n_steps: int,
 ) -> float:
-    """0..1 trust in the track: tracked x likelihood x strides seen x (1 - swapped).
+    """0..1 trust in the track: tracked x likelihood x strides seen x (1 - swapped / 2).
 
     - tracked: fraction of the episode's frames with every lower-body point;
     - likelihood: median of the per-frame weights (clipped to 0..1), 1 if none given;
     - strides seen: ``min(1, (strides + steps / 4) / QUALITY_FULL_STRIDES)``;
-    - swapped: fraction of frames whose leg labels had to be exchanged.
+    - swapped: fraction of frames whose leg labels had to be exchanged (half
+      weight: a side view cannot tell the legs apart, the geometry still holds).
     """
     if valid.size == 0:
         return 0.0
@@ -244,4 +268,4 @@ def _quality(
         lik = float(np.clip(np.median(w), 0.0, 1.0)) if w.size else 0.0
     seen = min(1.0, (n_strides + 0.25 * n_steps) / QUALITY_FULL_STRIDES)
     sw = float(swapped[span].mean())
-    return round(tracked * lik * seen * (1.0 - sw), 3)
+    return round(tracked * lik * seen * (1.0 - 0.5 * sw), 3)

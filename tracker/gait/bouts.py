@@ -10,7 +10,7 @@ an episode is cut into straight bouts first:
   (a straight walk sways by well under 10 deg/s after the low-pass, a
   corridor U-turn or a figure of eight by 60-180 deg/s);
 - a straight run whose heading drifts more than `MAX_HEADING_DRIFT_DEG` from
-  its start is cut again (slow curves);
+  its mean heading over its first `REF_HEADING_S` is cut again (slow curves);
 - runs shorter than `MIN_BOUT_S` are dropped: they hold no full stride.
 
 On a treadmill (the pelvis does not travel but the feet sweep back and
@@ -34,6 +34,7 @@ MAX_TURN_RATE_DEG_S = 25.0
 MAX_HEADING_DRIFT_DEG = 20.0
 HEADING_SIGMA_S = 0.4
 MIN_BOUT_S = 0.8
+REF_HEADING_S = 1.0
 #: Treadmill: mean pelvis speed below this while a foot sweeps more than `TREADMILL_SWEEP_M`.
 TREADMILL_MAX_SPEED_MPS = 0.2
 TREADMILL_SWEEP_M = 0.3
@@ -130,8 +131,11 @@ def find_bouts(
             a, b = a + s, b + s
             # Split slow curves: a new piece whenever the heading drifts too far.
             start = a
+            ref_n = max(1, int(round(REF_HEADING_S * fps)))
             while start < b:
-                ref = heading[start]
+                # Reference: the mean heading of the piece's first REF_HEADING_S (one
+                # frame's heading is too noisy on a tracker's output).
+                ref = float(np.angle(np.mean(np.exp(1j * heading[start : min(b, start + ref_n)]))))
                 drift = np.degrees(np.abs(np.angle(np.exp(1j * (heading[start:b] - ref)))))
                 over = np.flatnonzero(drift > MAX_HEADING_DRIFT_DEG)
                 stop = start + int(over[0]) if over.size else b

@@ -119,3 +119,101 @@ def fix_leg_swaps(points: Mapping[str, Array]) -> tuple[dict[str, Array], NDArra
         if group is DISTAL:
             swapped = s
     return out, swapped
+
+
+#: Shortest time between two crossings of the feet (one step; cadence <= 150 steps/min).
+MIN_CROSSING_GAP_S = 0.35
+#: A crossing: the feet's separation along the walk falls to a minimum that lies this
+#: far (fraction of the separation's 90th percentile, and >= `MIN_CROSSING_RISE_M`)
+#: below the separations on both sides.
+CROSSING_RISE_FRACTION = 0.4
+MIN_CROSSING_RISE_M = 0.08
+#: Near a bout's end a minimum is a crossing with a rise on one side only if the
+#: feet are this close there (fraction of the rise threshold).
+EDGE_CROSSING_FRACTION = 0.3
+
+
+def crossing_swaps(
+    l_foot: Array, r_foot: Array, forward: Array, fps: float
+) -> tuple[NDArray[np.bool_], int]:
+    """Leg labels rebuilt from the feet's geometry alone, for one straight bout.
+
+    In walking the swing foot passes the stance foot once per step, so the
+    foot *in front* changes exactly at each crossing, the prominent minima of
+    ``s = |(l - r) . f|``. Between two crossings the front foot is one
+    physical foot, and the physical feet alternate from one inter-crossing
+    interval to the next: foot A is in front in the even intervals, behind in
+    the odd ones. This needs no label from the tracker, so a side-view
+    tracker that swaps legs at a crossing, or anywhere, is undone. Which of A
+    and B is *left* is the tracker's majority vote (a side view cannot tell
+    more; lengths and times do not depend on it, only L/R attribution).
+
+    Parameters
+    ----------
+    l_foot, r_foot : (n, 3) ndarray
+        Ankle (or heel) of each label, gaps filled.
+    forward : (3,) ndarray
+        Walking direction of the bout.
+    fps : float
+
+    Returns
+    -------
+    swap : (n,) bool ndarray
+        Frames whose distal labels must be exchanged.
+    crossings : int
+        Crossings found.
+    """
+    from gaitwatch.tracker.gait.signal import local_maxima, smooth
+
+    n = len(l_foot)
+    d = smooth((l_foot - r_foot) @ forward, 0.03 * fps)
+    swap = np.zeros(n, dtype=bool)
+    fin = np.isfinite(d)
+    if fin.sum() < 5:
+        return swap, 0
+    s = np.abs(d)
+    rise = max(MIN_CROSSING_RISE_M, CROSSING_RISE_FRACTION * float(np.percentile(s[fin], 90)))
+    dist = max(2, int(round(MIN_CROSSING_GAP_S * fps)))
+    neg = np.where(fin, -s, np.nan)
+    idx = local_maxima(neg, dist, 0.0)
+    keep = []
+    for i in idx:
+        lo, hi = s[max(0, i - dist) : i], s[i + 1 : i + 1 + dist]
+        lo, hi = lo[np.isfinite(lo)], hi[np.isfinite(hi)]
+        ok_lo = lo.size > 0 and lo.max() - s[i] >= rise
+        ok_hi = hi.size > 0 and hi.max() - s[i] >= rise
+        # Full prominence on both sides, except where a bout's end cuts one side
+        # off: there the feet must really be together (else a missed crossing is
+        # safer than a guessed one).
+        near_edge = i - dist < 0 or i + dist >= n
+        if (ok_lo and ok_hi) or (
+            near_edge and (ok_lo or ok_hi) and s[i] <= EDGE_CROSSING_FRACTION * rise
+        ):
+            keep.append(int(i))
+    if not keep:
+        return swap, 0
+    # Each crossing lies half a frame before or after its closest frame, on the side
+    # of the closer neighbour: so that frame joins the interval it belongs to.
+    bounds = []
+    for i in keep:
+        before = s[i - 1] if i > 0 and np.isfinite(s[i - 1]) else np.inf
+        after = s[i + 1] if i + 1 < n and np.isfinite(s[i + 1]) else np.inf
+        bounds.append(i + (0.5 if after < before else -0.5))
+    interval = np.searchsorted(np.asarray(bounds), np.arange(n))  # 0, 1, 2 ...
+    l_front = d > 0
+    # Frame by frame: is the tracker's *left* label on physical foot A?
+    a_is_left = np.where(interval % 2 == 0, l_front, ~l_front)
+    votes = a_is_left[fin]
+    a_left = bool(votes.mean() >= 0.5) if votes.size else True
+    swap = fin & (a_is_left != a_left)
+    return swap, len(keep)
+
+
+def apply_swap(
+    points: dict[str, Array], frames: NDArray[np.bool_], parts: tuple[str, ...] = DISTAL
+):
+    """Exchange the ``l_``/``r_`` ``parts`` on ``frames``, in place."""
+    for g in parts:
+        if f"l_{g}" in points and f"r_{g}" in points:
+            lv, rv = points[f"l_{g}"], points[f"r_{g}"]
+            lv[frames], rv[frames] = rv[frames].copy(), lv[frames].copy()

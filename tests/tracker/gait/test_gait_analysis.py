@@ -9,6 +9,7 @@ import pytest
 from walker import swap_legs, synthetic_walk
 
 from gaitwatch.tracker.gait import PARAMETER_KEYS, analyze_gait
+from gaitwatch.tracker.gait.legs import crossing_swaps
 
 SPEC_KEYS = (
     "speed_mps cadence_spm step_length_m step_length_l_m step_length_r_m stride_length_m "
@@ -175,3 +176,36 @@ def test_weights_lower_quality() -> None:
     hi = analyze_gait(w.points, w.fps, weights=np.full(T, 0.9)).parameters["quality"]
     lo = analyze_gait(w.points, w.fps, weights=np.full(T, 0.3)).parameters["quality"]
     assert 0.0 < lo < hi <= 1.0
+
+
+def test_side_view_labels_front_foot_always_left() -> None:
+    """The worst side-view tracker: its 'left' leg is whichever is in front, every frame."""
+    rng = np.random.default_rng(11)
+    w = synthetic_walk(fps=20.0, duration_s=10.0, heading_deg=0.0)
+    clean = analyze_gait(w.points, w.fps).parameters
+    front_r = (w.points["l_ankle"][:, 0] - w.points["r_ankle"][:, 0]) < 0
+    bad = swap_legs(w.points, front_r)
+    bad = {k: v + rng.normal(0.0, 0.01, v.shape) for k, v in bad.items()}
+    # The crossings alone rebuild the labels (up to the frames at a crossing).
+    sw, n_cross = crossing_swaps(bad["l_ankle"], bad["r_ankle"], np.array([1.0, 0, 0]), w.fps)
+    assert n_cross >= 17
+    apart = np.abs(w.points["l_ankle"][:, 0] - w.points["r_ankle"][:, 0]) > 0.1
+    agree = (sw == front_r)[apart]
+    assert agree.mean() > 0.97 or (~agree).mean() > 0.97  # which foot is 'left' is a vote
+    p = analyze_gait(bad, w.fps).parameters
+    assert p["steps"] == clean["steps"] and p["strides"] == clean["strides"]
+    for k, v in _means(clean).items():
+        tol = {"abs": 0.008} if k == "step_width_m" else {"rel": 0.03}  # 1 cm noise on 12 cm
+        assert p[k] == pytest.approx(v, **tol), k
+    assert p["double_support_pct"] == pytest.approx(clean["double_support_pct"], abs=3.0)
+
+
+def test_one_long_swap_in_mid_stance() -> None:
+    w = synthetic_walk(fps=30.0, duration_s=10.0)
+    clean = analyze_gait(w.points, w.fps).parameters
+    frames = np.zeros(len(w.points["sacrum"]), dtype=bool)
+    frames[100:160] = True  # 2 s: starts and ends wherever the feet are
+    p = analyze_gait(swap_legs(w.points, frames), w.fps).parameters
+    assert p["steps"] == clean["steps"]
+    for k, v in _means(clean).items():
+        assert p[k] == pytest.approx(v, rel=0.02), k
