@@ -156,17 +156,21 @@ class Daemon:
 
     def init_capture(self) -> None:
         params = self.config.segmentation.params()
+        # synchronised video files share one time origin, so frame i of each pairs exactly
+        epoch = time.time()
         for i, cam_cfg in enumerate(self.config.cameras):
             q = FrameQueue(FRAME_QUEUE_SIZE)
             self.queues.append(q)
+            source = OpenCVSource(cam_cfg.source)
             self.captures.append(
                 CameraCapture(
                     i,
                     cam_cfg.name,
-                    OpenCVSource(cam_cfg.source),
+                    source,
                     q,
                     pace=cam_cfg.pace,
                     fps=cam_cfg.fps,
+                    clock=time.time if source.live else (lambda: epoch),
                 )
             )
             self.extractors.append(SilhouetteExtractor(params))

@@ -90,7 +90,10 @@ class StorageConfig(BaseConfig):
         default_factory=lambda: _state_dir() / "gaitwatch.db", description="SQLite file"
     )
     retention_days: int = Field(
-        730, ge=1, le=36500, description="episodes older than this are deleted each night"
+        730,
+        ge=35,  # the nightly report's baseline and trends need 5 weeks of episodes
+        le=36500,
+        description="episodes older than this are deleted each night",
     )
 
 
