@@ -14,7 +14,11 @@ The pipeline of `analyze_gait`, in order:
    low-pass (`SMOOTH_SIGMA_S`, about 5 Hz) on every point;
 5. **events** per bout by Zeni's coordinate method refined by heel velocity
    (`events.detect_events`);
-6. **steps, strides and the episode parameters** (`parameters`).
+6. **steps, strides and the episode parameters** (`parameters`), with two
+   consistency checks against the pelvis, which a tracker follows best: a
+   stride whose footprints disagree with the pelvis' advance is dropped, and
+   when step length x cadence does not give the speed, the step parameters
+   are withheld rather than guessed.
 
 The heel stands in for heel strikes and the toe for toe-offs; where a
 source has no heel or toe (BVH skeletons), the ankle stands in.
@@ -50,6 +54,20 @@ MAX_GAP_S = 0.25
 SMOOTH_SIGMA_S = 0.026
 #: Strides that make the stride term of `quality` equal 1.
 QUALITY_FULL_STRIDES = 4
+#: A stride whose footprint length differs this much from the pelvis' advance is
+#: a tracking error (walking on: the pelvis and each foot advance one stride
+#: length per cycle) and is left out.
+MAX_STRIDE_MISMATCH = 0.25
+#: When mean step length x cadence misses the speed by more than this, the steps
+#: found are not the person's (phantom or missed steps of a poor track): the
+#: step and stride parameters are withheld (null). Real walks, festinating
+#: Parkinson gait included, stay within 6 %; `quality` loses twice the mismatch.
+MAX_STEP_MISMATCH = 0.15
+WITHHELD_ON_MISMATCH: tuple[str, ...] = (
+    "cadence_spm", "step_length_m", "step_length_l_m", "step_length_r_m", "stride_length_m",
+    "step_width_m", "stride_time_s", "stride_time_cv_pct", "stance_pct", "swing_pct",
+    "double_support_pct", "step_asymmetry_pct",
+)  # fmt: skip
 
 _USED = ("sacrum", "l_hip", "r_hip", "l_knee", "r_knee", "l_ankle", "r_ankle",
          "l_heel", "r_heel", "l_toe", "r_toe")  # fmt: skip
@@ -220,10 +238,29 @@ def analyze_gait(
         distance = float(np.nansum(np.linalg.norm(v, axis=1)) / fps) if valid.size else None
     if turning.any():
         notes.append(f"{turning.sum() / fps:.1f} s of turning left out of the measurements")
+    # Strides whose footprints disagree with the pelvis' advance are tracking errors.
+    if not treadmill:
+        kept = [s for s in strides if _stride_consistent(s)]
+        if len(kept) < len(strides):
+            notes.append(
+                f"{len(strides) - len(kept)} stride(s) left out: footprint length and pelvis "
+                f"advance differ by more than {100 * MAX_STRIDE_MISMATCH:.0f} %"
+            )
+            strides = kept
     quality = _quality(fixed, weights, swapped, valid, len(strides), len(steps))
     params = episode_parameters(
         steps, strides, duration_s=duration, distance_m=distance, quality=quality
     )
+    mismatch = _step_mismatch(params)
+    if mismatch is not None:
+        params["quality"] = round(float(params["quality"] or 0.0) * max(0.0, 1.0 - 2 * mismatch), 3)
+        if mismatch > MAX_STEP_MISMATCH:
+            notes.append(
+                f"steps do not add up to the pelvis speed (step length x cadence is "
+                f"{100 * mismatch:.0f} % off): the step and stride parameters are withheld"
+            )
+            for k in WITHHELD_ON_MISMATCH:
+                params[k] = None
     if params["steps"] == 0:
         notes.append("no complete step found in a straight walking bout")
     assert tuple(params) == PARAMETER_KEYS
@@ -237,6 +274,22 @@ def analyze_gait(
         swapped_frames=int(swapped.sum()),
         notes=notes,
     )
+
+
+def _stride_consistent(stride: Mapping[str, Any]) -> bool:
+    """Footprint stride length within `MAX_STRIDE_MISMATCH` of the pelvis' advance."""
+    length, speed, dt = stride["length_m"], stride["speed_mps"], stride["time_s"]
+    if length is None or speed is None or speed * dt <= 0.05:
+        return True
+    return abs(length / (speed * dt) - 1.0) <= MAX_STRIDE_MISMATCH
+
+
+def _step_mismatch(p: Mapping[str, float | int | None]) -> float | None:
+    """``|step length x cadence / 60 / speed - 1|``: 0 when the steps carry the pelvis."""
+    sl, cad, v = p["step_length_m"], p["cadence_spm"], p["speed_mps"]
+    if sl is None or cad is None or v is None or v <= 0.05:
+        return None
+    return abs(float(sl) * float(cad) / 60.0 / float(v) - 1.0)
 
 
 def _quality(
