@@ -209,3 +209,24 @@ def test_one_long_swap_in_mid_stance() -> None:
     assert p["steps"] == clean["steps"]
     for k, v in _means(clean).items():
         assert p[k] == pytest.approx(v, rel=0.02), k
+
+
+def test_consistency_gates() -> None:
+    """The checks against the pelvis that withhold a poor track's steps (see the e2e note)."""
+    from gaitwatch.tracker.gait.analysis import (
+        MAX_STEP_MISMATCH,
+        _step_mismatch,
+        _stride_consistent,
+    )
+
+    # A Parkinson scene tracked badly: 167 steps/min of 0.18 m at 0.665 m/s.
+    bad = {"step_length_m": 0.184, "cadence_spm": 167.5, "speed_mps": 0.665}
+    assert _step_mismatch(bad) == pytest.approx(0.227, abs=0.005)
+    assert _step_mismatch(bad) > MAX_STEP_MISMATCH
+    good = {"step_length_m": 0.65, "cadence_spm": 110.0, "speed_mps": 1.1917}
+    assert _step_mismatch(good) < 0.001
+    assert _step_mismatch({"step_length_m": None, "cadence_spm": 1.0, "speed_mps": 1.0}) is None
+    assert _stride_consistent({"length_m": 1.3, "speed_mps": 1.2, "time_s": 1.1})
+    assert not _stride_consistent({"length_m": 0.5, "speed_mps": 1.2, "time_s": 1.1})
+    assert _stride_consistent({"length_m": None, "speed_mps": None, "time_s": 1.1})
+    # Every real walk of ../shared/data/mocap stays within 6 % (tested in test_gait_mocap).

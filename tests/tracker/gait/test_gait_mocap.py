@@ -168,3 +168,16 @@ def test_bvh_walks_with_turns(name: str) -> None:
         assert 0.3 < s["length_m"] < 1.1, s
         assert s["width_m"] < 0.3, s
     assert p["distance_m"] > 3.0
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["motion_capture_walk.trc", "gaitkit_example_parkinson.json", "gaitkit_example_stroke.json",
+     "gaitkit_example_healthy.json"],
+)  # fmt: skip
+def test_real_walks_pass_the_consistency_gates(name: str) -> None:
+    from gaitwatch.tracker.gait.analysis import _step_mismatch
+
+    _, r = analysed(name)
+    assert _step_mismatch(r.parameters) < 0.06
+    assert not any("left out" in n or "withheld" in n for n in r.notes)
