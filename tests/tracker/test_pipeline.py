@@ -1,0 +1,250 @@
+"""SequenceTracker on a walk rendered from the body model itself; silhouette-driven root motion."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
+from gaitwatch.tracker.ipf import IPFConfig
+from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
+from gaitwatch.tracker.normative_walk import angle_curve
+from gaitwatch.tracker.pipeline import (
+    FrameEstimate,
+    SequenceTracker,
+    TrackerConfig,
+    body_origin,
+    lateral_shift,
+    silhouette_columns,
+)
+from gaitwatch.tracker.render import project_capsules, render_mask
+from gaitwatch.tracker.scene_setups import side_view, two_views
+
+D = DOF_INDEX
+LB = [JOINT_INDEX[n] for n in LOWER_BODY]
+LB_SWAPPED = [JOINT_INDEX[mirror_name(n)] for n in LOWER_BODY]
+HEIGHT = 1.72
+FPS = 20.0
+WALK_FRAMES = 20
+GAP_FRAMES = 2
+REENTRY_FRAMES = 6
+
+
+def _walk(model: BodyModel, n: int, x0: float, t0: float = 0.0) -> np.ndarray:
+    """(n, 31) configurations of a slow walk along +x (0.9 m/s, 90 steps/min) at 20 fps.
+
+    Hips, knees and ankles follow the normative curves of
+    `gaitwatch.tracker.normative_walk.angle_curve` (right leg half a cycle
+    behind), arms swing in antiphase, the lowest foot point is on the floor.
+    """
+    t = t0 + np.arange(n) / FPS
+    phase = (t * 90.0 / 120.0) % 1.0
+    Q = np.repeat(model.neutral(0.0, 0.0, 0.0)[None, :], n, axis=0)
+    Q[:, 0] = x0 + 0.9 * (t - t0)
+    for side, offset in (("l", 0.0), ("r", 0.5)):
+        p = (phase + offset) % 1.0
+        Q[:, D[f"{side}_hip_flexion"]] = angle_curve("hip", p)
+        Q[:, D[f"{side}_knee_flexion"]] = angle_curve("knee", p)
+        Q[:, D[f"{side}_ankle_flexion"]] = angle_curve("ankle", p)
+        Q[:, D[f"{side}_shoulder_flexion"]] = -15.0 * np.cos(2 * np.pi * p)
+    return model.ground(model.clamp(Q))
+
+
+def _masks(model: BodyModel, cam, Q: np.ndarray) -> list[np.ndarray]:  # type: ignore[no-untyped-def]
+    A, B, rA, rB = model.capsules(Q)
+    a, b, ra, rb = project_capsules(cam, A, B, rA, rB)
+    return [render_mask(a, b, ra, rb, cam.size, n=i) for i in range(Q.shape[0])]
+
+
+def _lower_body_errors(est: FrameEstimate, truth_points: np.ndarray) -> tuple[float, float]:
+    """Mean lower-body joint error with the true labels, and with the legs swapped."""
+    P = np.array([est.points[n] for n in LOWER_BODY])
+    true = float(np.linalg.norm(P - truth_points[LB], axis=1).mean())
+    swapped = float(np.linalg.norm(P - truth_points[LB_SWAPPED], axis=1).mean())
+    return true, swapped
+
+
+@dataclass
+class Tracked:
+    truth: np.ndarray  # (F, 31), NaN rows where nobody is in view
+    points: np.ndarray  # (F, 19, 3)
+    estimates: list[FrameEstimate | None]
+    tracker: SequenceTracker
+
+
+@pytest.fixture(scope="module")
+def tracked() -> Tracked:
+    """20 frames of walk, 2 empty frames, then the walker re-entering 1.3 m further on."""
+    model = BodyModel(HEIGHT)
+    cam = side_view()  # 640x480, lens distortion
+    walk = _walk(model, WALK_FRAMES, x0=-0.6)
+    back = _walk(model, REENTRY_FRAMES, x0=walk[-1, 0] + 1.3, t0=1.7)
+    truth = np.vstack([walk, np.full((GAP_FRAMES, 31), np.nan), back])
+    empty = np.zeros((cam.size[1], cam.size[0]), bool)
+    masks = _masks(model, cam, walk) + [empty] * GAP_FRAMES + _masks(model, cam, back)
+    tracker = SequenceTracker(
+        [cam], HEIGHT, TrackerConfig(ipf=IPFConfig(M=27)), np.random.default_rng(0)
+    )
+    estimates = [tracker.step([m]) for m in masks]
+    points = np.full((truth.shape[0], len(JOINTS), 3), np.nan)
+    seen = ~np.isnan(truth[:, 0])
+    points[seen] = model.points(truth[seen])
+    return Tracked(truth, points, estimates, tracker)
+
+
+def test_walk_is_tracked_with_bounded_error(tracked: Tracked) -> None:
+    """Mean lower-body error over the 20 walking frames, the better of the two leg labellings.
+
+    Measured on this scene (side view 640x480, M = 27, paper interval and noise),
+    seeds 0-4: 0.10-0.18 m with the better labelling per frame (0.15-0.26 m with the
+    true labels); seed 0, used here, is the worst (0.177). With the paper's M = 81:
+    0.05-0.07 m. For scale, the initial grid's typical pose is ~0.3 m off. The error
+    comes from the initialisation (see the xfail test below) and from the grid's
+    +-5 degrees per frame, less than the knee's 10-13 degrees per frame in swing at
+    20 fps. The bound guards against losing the walker, not for accuracy.
+    """
+    errs = [
+        min(_lower_body_errors(est, tracked.points[i]))
+        for i, est in enumerate(tracked.estimates[:WALK_FRAMES])
+        if est is not None
+    ]
+    assert len(errs) == WALK_FRAMES
+    assert np.mean(errs) < 0.20, np.round(errs, 3)
+    # the body's root follows the walker along the walkway
+    roots = np.array([est.dof[0] for est in tracked.estimates[:WALK_FRAMES]])  # type: ignore[union-attr]
+    np.testing.assert_allclose(roots, tracked.truth[:WALK_FRAMES, 0], atol=0.12)
+    ests = tracked.estimates[:WALK_FRAMES]
+    assert all(0.0 < est.overlap <= 1.0 and est.weight > 0 for est in ests)  # type: ignore[union-attr]
+
+
+@pytest.mark.xfail(
+    reason="on its own rendering the tracker starts with the legs swapped and the root "
+    "~0.1 m too near the camera (body_origin is ~0.16 m too near), then the knees lag "
+    "their swing (grid +-5 deg per frame): 0.10-0.18 m at M = 27",
+    strict=True,
+)
+def test_walk_rendered_from_the_model_is_tracked_within_5cm(tracked: Tracked) -> None:
+    """With no model mismatch the tracker should do far better than the issue's 0.07 m."""
+    errs = [
+        min(_lower_body_errors(est, tracked.points[i]))
+        for i, est in enumerate(tracked.estimates[:WALK_FRAMES])
+        if est is not None
+    ]
+    assert np.mean(errs) < 0.05, np.round(errs, 3)
+
+
+def test_estimates_are_well_formed(tracked: Tracked) -> None:
+    model = tracked.tracker.model
+    for est in tracked.estimates:
+        if est is None:
+            continue
+        assert set(est.points) == set(JOINTS)
+        assert est.dof.shape == (31,)
+        assert np.all(est.dof >= model.lower) and np.all(est.dof <= model.upper)
+        P = model.points(est.dof)[0]
+        for i, name in enumerate(JOINTS):
+            np.testing.assert_allclose(est.points[name], P[i])
+        # grounded: the lowest foot point is on the floor
+        feet = [JOINT_INDEX[n] for n in ("l_heel", "r_heel", "l_toe", "r_toe")]
+        assert abs(P[feet, 2].min()) < 1e-6
+
+
+def test_empty_masks_give_none_and_reentry_reinitialises(tracked: Tracked) -> None:
+    est = tracked.estimates
+    assert est[0] is not None and est[0].initialised
+    assert all(e is not None and not e.initialised for e in est[1:WALK_FRAMES])
+    assert est[WALK_FRAMES : WALK_FRAMES + GAP_FRAMES] == [None] * GAP_FRAMES
+    first_back = est[WALK_FRAMES + GAP_FRAMES]
+    assert first_back is not None and first_back.initialised
+    assert all(e is not None and not e.initialised for e in est[WALK_FRAMES + GAP_FRAMES + 1 :])
+    # found where the walker now is (1.3 m further on), not where they were lost
+    for i in range(WALK_FRAMES + GAP_FRAMES, len(est)):
+        e = est[i]
+        assert e is not None
+        assert abs(e.dof[0] - tracked.truth[i, 0]) < 0.12, (i, e.dof[0], tracked.truth[i, 0])
+        assert min(_lower_body_errors(e, tracked.points[i])) < 0.25
+
+
+def test_small_blob_is_nobody_and_bad_inputs_raise() -> None:
+    cam = side_view()
+    tracker = SequenceTracker([cam], HEIGHT, TrackerConfig(ipf=IPFConfig(M=3)))
+    speck = np.zeros((480, 640), bool)
+    speck[300:310, 300:310] = True  # 100 px < min_person_px
+    assert tracker.step([speck]) is None
+    assert tracker.lost
+    with pytest.raises(ValueError, match="2 masks for 1 cameras"):
+        tracker.step([speck, speck])
+    with pytest.raises(ValueError, match="camera"):
+        SequenceTracker([], HEIGHT)
+
+
+def test_silhouette_columns_and_body_origin() -> None:
+    model = BodyModel(HEIGHT)
+    cams = two_views()
+    q = model.neutral(0.25, 0.1, 0.0)
+    masks = [_masks(model, c, q[None, :])[0] for c in cams]
+    cols = silhouette_columns(masks + [np.zeros_like(masks[0])])
+    assert cols[2] is None
+    for col, mask in zip(cols[:2], masks, strict=True):
+        ys, xs = np.nonzero(mask)
+        assert col == pytest.approx(xs.mean())
+    origin = body_origin(masks, cams)
+    assert origin is not None and origin.shape == (2,)
+    # the floor point under the lowest silhouette pixel: the near foot, within a foot of the root
+    assert np.linalg.norm(origin - q[:2]) < 0.3
+    assert body_origin([np.zeros_like(m) for m in masks], cams) is None
+
+
+def _columns(cams, points: np.ndarray) -> list[float | None]:  # type: ignore[no-untyped-def]
+    return [float(c.project(points)[0]) for c in cams]
+
+
+def test_lateral_shift_two_cameras_recovers_the_displacement() -> None:
+    rng = np.random.default_rng(61)
+    cams = two_views()
+    for _ in range(20):
+        at = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), 0.9])
+        s = rng.normal(0.0, 0.05, 2)
+        moved = at + np.array([s[0], s[1], 0.0])
+        got = lateral_shift(cams, _columns(cams, at), _columns(cams, moved), at)
+        assert got.shape == (2,)
+        # exact up to the linearisation (depth change, lens distortion): a few percent
+        assert np.linalg.norm(got - s) < 0.1 * np.linalg.norm(s) + 1e-3, (s, got)
+
+
+def test_lateral_shift_one_camera_gives_only_the_lateral_component() -> None:
+    rng = np.random.default_rng(62)
+    cam = side_view()  # looks along +y: its image x axis is world +x
+    e = cam.R[0, :2] / np.linalg.norm(cam.R[0, :2])
+    np.testing.assert_allclose(np.abs(e), [1.0, 0.0], atol=1e-9)
+    for _ in range(10):
+        at = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2), 0.9])
+        s = rng.normal(0.0, 0.05, 2)
+        moved = at + np.array([s[0], s[1], 0.0])
+        got = lateral_shift([cam], _columns([cam], at), _columns([cam], moved), at)
+        lateral = float(np.dot(s, e))
+        depth = float(s[0] * e[1] - s[1] * e[0])
+        # nothing along the depth, which one view does not see
+        assert abs(got[0] * e[1] - got[1] * e[0]) < 1e-12
+        # the lateral component, up to the parallax of the depth move off the optical axis
+        xc, _, zc = cam.to_camera(at)
+        tol = 0.05 * abs(lateral) + abs(xc / zc * depth) + 1e-3
+        assert abs(float(np.dot(got, e)) - lateral) < tol, (s, got)
+    # a camera that lost the person contributes nothing
+    assert np.all(lateral_shift([cam], [None], [320.0], np.array([0.0, 0.0, 0.9])) == 0.0)
+
+
+def test_lateral_shift_from_rendered_silhouettes() -> None:
+    """The real use: the columns of the silhouettes of a body moved sideways, two views."""
+    model = BodyModel(HEIGHT)
+    cams = two_views()
+    q0 = model.neutral(0.0, 0.0, 0.0)
+    s = np.array([0.06, -0.04])
+    q1 = q0.copy()
+    q1[:2] += s
+    before = silhouette_columns([_masks(model, c, q0[None, :])[0] for c in cams])
+    after = silhouette_columns([_masks(model, c, q1[None, :])[0] for c in cams])
+    got = lateral_shift(cams, before, after, q0[:3])
+    assert np.linalg.norm(got - s) < 0.01, got
