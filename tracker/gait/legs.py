@@ -1,5 +1,10 @@
-"""Re-labelling left and right legs by continuity, before any gait event is detected.
+"""Re-labelling left and right legs, before any gait event is detected.
 
+Two complementary methods: by continuity (`fix_leg_swaps`, short swaps
+anywhere), and from the feet's crossings in a straight bout
+(`crossing_swaps`, swaps a side-view tracker makes when the legs pass).
+
+Continuity.
 Seen from one side, a silhouette cannot always tell the left leg from the
 right, so the tracker sometimes swaps them for a few frames. Gait events on
 swapped labels would create phantom steps. We re-label per frame: the leg
@@ -25,6 +30,8 @@ from collections.abc import Mapping
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from gaitwatch.tracker.gait.signal import local_maxima, smooth
 
 Array = NDArray[np.float64]
 
@@ -163,8 +170,6 @@ def crossing_swaps(
     crossings : int
         Crossings found.
     """
-    from gaitwatch.tracker.gait.signal import local_maxima, smooth
-
     n = len(l_foot)
     d = smooth((l_foot - r_foot) @ forward, 0.03 * fps)
     swap = np.zeros(n, dtype=bool)
