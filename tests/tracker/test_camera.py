@@ -90,6 +90,27 @@ def test_project_with_skew_matches_cv2_and_floor_point() -> None:
     np.testing.assert_allclose(origin + along[:, None] * dirs, X, atol=1e-6)
 
 
+@pytest.mark.xfail(
+    reason="parse_camera accepts 8, 12 or 14 distortion coefficients (its message says 4 or 5) "
+    "but Camera.project uses only the first 5: the rational model k4-k6 is ignored",
+    strict=True,
+)
+def test_eight_distortion_coefficients_project_like_cv2() -> None:
+    text = SPEC_EXAMPLE.replace(
+        "distortions = [0.0, 0.0, 0.0, 0.0]",
+        "distortions = [-0.1, 0.02, 0.0, 0.0, 0.0, 0.05, 0.01, 0.0]",
+    )
+    try:
+        cam = parse_calibration(tomllib.loads(text))[0]
+    except CalibrationError as err:  # rejecting them is a fix too
+        assert "cam_1" in str(err) and "distortions" in str(err)
+        return
+    rng = np.random.default_rng(18)
+    X = _points_in_front(cam, rng, 50)
+    ref, _ = cv2.projectPoints(X.reshape(-1, 1, 3), cam.rvec, cam.tvec, cam.K, cam.dist)
+    np.testing.assert_allclose(cam.project(X), ref.reshape(-1, 2), atol=1e-6, rtol=0)
+
+
 def test_project_is_vectorised_over_leading_shape_and_nans_points_behind() -> None:
     rng = np.random.default_rng(12)
     cam = _random_camera(rng, DISTORTIONS[1])
