@@ -136,6 +136,12 @@ def build_rows(
     Returns
     -------
     steps, strides : list of dict
+        Steps: ``foot`` (the foot landing), ``bout``, ``start_s``/``end_s`` (the
+        two heel strikes), ``heel_strike_s``, ``toe_off_s`` (that foot's lift-off
+        before it, or None), ``time_s``, ``length_m``, ``width_m``. Strides:
+        ``foot``, ``bout``, ``start_s``, ``end_s``, ``time_s``, ``length_m``,
+        ``speed_mps``, ``stance_pct``, ``swing_pct``, ``double_support_pct``,
+        ``knee_rom_deg``, ``hip_rom_deg``.
     """
     steps: list[dict[str, Any]] = []
     strides: list[dict[str, Any]] = []
@@ -167,8 +173,11 @@ def build_rows(
                 length = None if belt_speed_mps is None else belt_speed_mps * dt
             else:
                 length = float(d @ f)
+            swing_to = to[c.foot][(to[c.foot] > a.frame) & (to[c.foot] < c.frame)]
             steps.append({
                 "foot": c.foot, "bout": b_i, "start_s": round(a.t, 4), "end_s": round(c.t, 4),
+                "heel_strike_s": round(c.t, 4),
+                "toe_off_s": round(float(swing_to[-1]) / fps, 4) if swing_to.size else None,
                 "time_s": round(dt, 4), "length_m": _r(length), "width_m": _r(abs(float(d @ lat))),
             })  # fmt: skip
         # Strides: two heel strikes of one foot with one of the other foot between.
