@@ -360,3 +360,24 @@ def test_compiled_kinematics_equal_the_numpy_reference() -> None:
     assert P.shape == (200, len(EXTENDED_POINTS), 3)
     for i, name in enumerate(EXTENDED_POINTS):
         np.testing.assert_allclose(P[:, i], ref[name], atol=1e-12, err_msg=name)
+
+
+@pytest.mark.xfail(
+    reason="the foot cones are centred on the heel and toe points, which are on the floor: "
+    "half the foot's flesh (r_foot, 3.5 cm) is below z = 0, so the model's silhouette "
+    "reaches below a real sole and the floor point under it lands ~0.1 m nearer the camera",
+    strict=True,
+)
+def test_grounded_flesh_stays_above_the_floor() -> None:
+    rng = np.random.default_rng(27)
+    model = BodyModel(1.72)
+    Q = np.repeat(model.neutral()[None, :], 50, axis=0)
+    Q[1:, D["l_hip_flexion"]] = rng.uniform(-20, 35, 49)
+    Q[1:, D["r_hip_flexion"]] = rng.uniform(-20, 35, 49)
+    Q[1:, D["l_knee_flexion"]] = rng.uniform(0, 60, 49)
+    Q[1:, D["r_knee_flexion"]] = rng.uniform(0, 60, 49)
+    Q = model.ground(Q)
+    A, B, rA, rB = model.capsules(Q)
+    lowest = np.minimum(A[..., 2] - rA, B[..., 2] - rB).min(axis=1)  # (N,) lowest flesh
+    # a sole may press 5 mm into the floor, not a shoe's height
+    assert np.all(lowest > -0.005), lowest.min()
