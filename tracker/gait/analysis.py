@@ -303,7 +303,8 @@ def _quality(
     """0..1 trust in the track: tracked x likelihood x strides seen x (1 - swapped / 2).
 
     - tracked: fraction of the episode's frames with every lower-body point;
-    - likelihood: median of the per-frame weights (clipped to 0..1), 1 if none given;
+    - likelihood: median of the per-frame weights over the tracked frames
+      (clipped to 0..1), 1 if none given;
     - strides seen: ``min(1, (strides + steps / 4) / QUALITY_FULL_STRIDES)``;
     - swapped: fraction of frames whose leg labels had to be exchanged (half
       weight: a side view cannot tell the legs apart, the geometry still holds).
@@ -316,7 +317,7 @@ def _quality(
     tracked = float(ok.mean())
     lik = 1.0
     if weights is not None:
-        w = np.asarray(weights, dtype=float)[span]
+        w = np.asarray(weights, dtype=float)[span][ok]  # frames with a person only
         w = w[np.isfinite(w)]
         lik = float(np.clip(np.median(w), 0.0, 1.0)) if w.size else 0.0
     seen = min(1.0, (n_strides + 0.25 * n_steps) / QUALITY_FULL_STRIDES)
