@@ -286,7 +286,7 @@ def read_trc(path: str | Path) -> tuple[float, dict[str, Array], str]:
     -------
     fps : float
     markers : dict[str, (T, 3) ndarray]
-        NaN where a marker is blank.
+        NaN where a marker is blank, or where ``Frame#`` skips frames.
     units : str
         The ``Units`` header field ("mm", "m").
     """
@@ -301,6 +301,7 @@ def read_trc(path: str | Path) -> tuple[float, dict[str, Array], str]:
     names_row = lines[3].split("\t")
     names = [n.strip() for n in names_row[2:] if n.strip()]
     rows = []
+    frame_no: list[int] = []
     for line in lines[5:]:
         if not line.strip():
             continue
@@ -308,9 +309,20 @@ def read_trc(path: str | Path) -> tuple[float, dict[str, Array], str]:
         vals = [float(c) if c.strip() else np.nan for c in cells[2 : 2 + 3 * len(names)]]
         vals += [np.nan] * (3 * len(names) - len(vals))
         rows.append(vals)
+        try:
+            frame_no.append(int(float(cells[0])))
+        except ValueError:
+            frame_no.append(len(frame_no) + 1)
     if not rows:
         raise MocapError(f"{path}: the .trc file has no data rows")
-    data = np.asarray(rows, dtype=float).reshape(len(rows), len(names), 3)
+    packed = np.asarray(rows, dtype=float).reshape(len(rows), len(names), 3)
+    # Rows are placed by their Frame# (a tracker's export skips frames with nobody).
+    fn = np.asarray(frame_no)
+    if np.all(np.diff(fn) > 0) and fn[-1] - fn[0] + 1 != len(fn) and fn[-1] - fn[0] < 10 * len(fn):
+        data = np.full((fn[-1] - fn[0] + 1, len(names), 3), np.nan)
+        data[fn - fn[0]] = packed
+    else:
+        data = packed
     if not np.isfinite(fps) or fps <= 0:
         raise MocapError(f"{path}: DataRate is missing or not positive in the .trc header")
     return fps, {n: data[:, i, :] for i, n in enumerate(names)}, units

@@ -203,3 +203,24 @@ def test_force_plate_events_match_readme() -> None:
     np.testing.assert_allclose(ev["right"]["heel_strike"], [0.268, 1.412], atol=0.002)
     np.testing.assert_allclose(ev["left"]["heel_strike"], [0.837], atol=0.002)
     np.testing.assert_allclose(ev["left"]["toe_off"], [1.589], atol=0.002)
+
+
+def test_reads_a_gaitwatch_trc_export_with_skipped_frames(tmp_path: Path) -> None:
+    """Our own `analyze --trc` export (joint names, metres, Y up, frames with nobody left out)."""
+    from gaitwatch.daemon.points_export import trc_text
+
+    rng = np.random.default_rng(3)
+    T = 30
+    pts = {j: rng.normal(0.0, 0.2, (T, 3)) + [0.0, 0.0, 1.0] for j in JOINTS}
+    for j in ("l_heel", "r_heel", "l_toe", "r_toe", "l_ankle", "r_ankle"):
+        pts[j][:, 2] = 0.05
+    pts["head"][:, 2] = 1.7
+    keep = [i for i in range(T) if not 10 <= i < 14]
+    text = trc_text({j: v[keep] for j, v in pts.items()}, [5 + i for i in keep], 20.0)
+    path = tmp_path / "export.trc"
+    path.write_text(text)
+    trial = load_trial(path)
+    assert trial.n_frames == T and trial.fps == 20.0
+    for j in ("sacrum", "l_ankle", "head"):
+        np.testing.assert_allclose(trial.points[j][keep], pts[j][keep], atol=2e-5)
+        assert np.isnan(trial.points[j][10:14]).all()
