@@ -9,6 +9,7 @@ tooling writes images; the daemon never does.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -70,38 +71,52 @@ def draw_person(img: np.ndarray, cam: Camera, pts: dict[str, np.ndarray]) -> Non
         cv2.circle(img, tuple(int(v) for v in uv[h]), r, (70, 80, 200), -1, cv2.LINE_AA)
 
 
-def write_walk_video(
+def write_walk_videos(
     out_dir: Path,
+    cameras: list[Camera],
     *,
     seconds: float = 5.0,
     fps: float = 20.0,
-    size: tuple[int, int] = (320, 240),
     start_x: float = -3.3,
     speed_mps: float = 1.2,
     walker: bool = True,
     seed: int = 0,
     name: str = "walk",
-) -> tuple[Path, Path, Camera]:
-    """Write ``NAME.avi`` and ``NAME-calib.toml``; returns their paths and the camera."""
+) -> tuple[list[Path], Path]:
+    """One synchronised ``NAME-<camera>.avi`` per camera and ``NAME-calib.toml`` for all."""
     rng = np.random.default_rng(seed)
-    cam = side_view(size, name="hallway")
-    bg = room(size, rng)
     n = int(round(seconds * fps))
     pts = normative_walk(seconds, fps, speed_mps=speed_mps, start_xy=(start_x, 0.0), rng=rng)
-    noise = [rng.normal(0, 2.0, bg.shape) for _ in range(4)]
-    video = out_dir / f"{name}.avi"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
-    assert writer.isOpened(), "OpenCV cannot write MJPG video here"
-    for i in range(n):
-        img = bg.copy()
-        if walker:
-            draw_person(img, cam, {k: v[i] for k, v in pts.items()})
-        img = np.clip(img + noise[i % 4], 0, 255).astype(np.uint8)
-        writer.write(img)
-    writer.release()
+    videos = []
+    for cam in cameras:
+        bg = room(cam.size, rng)
+        noise = [rng.normal(0, 2.0, bg.shape) for _ in range(4)]
+        video = out_dir / f"{name}-{cam.name}.avi"
+        writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), fps, cam.size)
+        assert writer.isOpened(), "OpenCV cannot write MJPG video here"
+        for i in range(n):
+            img = bg.copy()
+            if walker:
+                draw_person(img, cam, {k: v[i] for k, v in pts.items()})
+            writer.write(np.clip(img + noise[i % 4], 0, 255).astype(np.uint8))
+        writer.release()
+        videos.append(video)
     calib = out_dir / f"{name}-calib.toml"
-    calib.write_text(format_calibration([cam]))
-    return video, calib, cam
+    calib.write_text(format_calibration(cameras))
+    return videos, calib
+
+
+def write_walk_video(
+    out_dir: Path,
+    *,
+    size: tuple[int, int] = (320, 240),
+    name: str = "walk",
+    **kw: Any,
+) -> tuple[Path, Path, Camera]:
+    """One side-view camera: ``NAME.avi`` and ``NAME-calib.toml``, and the camera."""
+    cam = side_view(size, name="hallway")
+    (video,), calib = write_walk_videos(out_dir, [cam], name=name, **kw)
+    return video.rename(out_dir / f"{name}.avi"), calib, cam
 
 
 def sleepy_episode(episode: object, ctx: object) -> dict:

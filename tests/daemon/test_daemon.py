@@ -24,13 +24,14 @@ from zoneinfo import ZoneInfo
 
 import httpx
 import pytest
-from daemon_scene import write_walk_video
+from daemon_scene import write_walk_video, write_walk_videos
 
 from gaitwatch.daemon.app import Daemon
 from gaitwatch.daemon.config import load_config
 from gaitwatch.storage.db import open_database
 from gaitwatch.storage.repository import record_episode
 from gaitwatch.storage.schemas import EpisodeCreate
+from gaitwatch.tracker.scene_setups import two_views
 
 pytestmark = pytest.mark.slow
 
@@ -270,3 +271,34 @@ def test_sigterm_mid_episode_exits_0_with_nothing_half_written(
     rows = _rows(db, "SELECT status, reason FROM episodes")
     assert rows == [("interrupted", "the daemon stopped before it was measured")]
     assert _rows(db, "SELECT count(*) FROM steps") == [(0,)]
+
+
+def test_two_synchronised_cameras_are_paired_and_tracked_together(tmp_path: Path) -> None:
+    cams = two_views((320, 240))
+    videos, calib = write_walk_videos(tmp_path, cams, seconds=4.0, start_x=-2.8, seed=3)
+    state = tmp_path / "state"
+    camera_tables = "".join(
+        f'[[cameras]]\nname = "{c.name}"\nsource = "{v}"\ncalibration = "{calib}"\n'
+        f'calibration_table = "{c.table}"\npace = false\n\n'
+        for c, v in zip(cams, videos, strict=True)
+    )
+    cfg = tmp_path / "config.toml"
+    cfg.write_text(
+        camera_tables + f'[storage]\ndatabase = "{state / "g.db"}"\n'
+        f"[api]\nenabled = false\n" + FAST_TRACKER
+    )
+    daemon = Daemon(load_config(cfg))
+    daemon.start()
+    try:
+        assert daemon.wait_idle(240), daemon.health()
+        h = daemon.health()
+    finally:
+        daemon.stop()
+    assert [c["state"] for c in h["cameras"]] == ["ended", "ended"]
+    assert h["frames_processed"] == 80  # every frame of one camera paired with the other's
+    rows = _rows(state / "g.db", "SELECT camera_id, status, quality FROM episodes")
+    # the gait accuracy of two oblique views is the tracker's business (tests/tracker);
+    # here: one episode from the pair, tracked and stored
+    assert len(rows) == 1 and rows[0][1] == "measured" and rows[0][2] > 0, rows
+    (name,) = _rows(state / "g.db", "SELECT name FROM cameras")[0]
+    assert name == "front"  # an episode of several cameras is filed under the first
