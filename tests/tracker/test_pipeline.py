@@ -18,6 +18,7 @@ from gaitwatch.tracker.pipeline import (
     body_origin,
     lateral_shift,
     silhouette_columns,
+    track_sequence,
 )
 from gaitwatch.tracker.render import project_capsules, render_mask
 from gaitwatch.tracker.scene_setups import side_view, two_views
@@ -248,3 +249,38 @@ def test_lateral_shift_from_rendered_silhouettes() -> None:
     after = silhouette_columns([_masks(model, c, q1[None, :])[0] for c in cams])
     got = lateral_shift(cams, before, after, q0[:3])
     assert np.linalg.norm(got - s) < 0.01, got
+
+
+def test_lateral_shift_single_view_depth_pull() -> None:
+    """One view: along its depth the root is pulled part of the way toward the floor origin."""
+    cam = side_view()  # at -y looking +y: depth is world +y
+    at = np.array([0.1, 0.2, 0.9])
+    u = _columns([cam], at)
+    origin = np.array([0.1, 0.0])  # the floor point under the near foot, 0.2 m nearer
+    got = lateral_shift([cam], u, u, at, origin, depth_gain=0.5, near_foot_offset=0.05)
+    # no sideways motion; depth: 0.5 * ((0.0 - 0.2) + 0.05) along +y (away from the camera)
+    np.testing.assert_allclose(got, [0.0, 0.5 * (-0.2 + 0.05)], atol=1e-12)
+    # no pull without a gain, and none where two views fix both components
+    np.testing.assert_allclose(lateral_shift([cam], u, u, at, origin), 0.0, atol=1e-12)
+    cams = two_views()
+    u2 = _columns(cams, at)
+    got2 = lateral_shift(cams, u2, u2, at, origin, depth_gain=0.5, near_foot_offset=0.05)
+    np.testing.assert_allclose(got2, 0.0, atol=1e-12)
+
+
+def test_track_sequence_reports_progress() -> None:
+    model = BodyModel(HEIGHT)
+    cam = side_view()
+    masks = _masks(model, cam, _walk(model, 3, x0=0.0))
+    seen: list[int] = []
+    out = track_sequence(
+        [[m] for m in masks],
+        [cam],
+        HEIGHT,
+        TrackerConfig(ipf=IPFConfig(M=3), init_refine_iterations=2),
+        np.random.default_rng(1),
+        progress=seen.append,
+    )
+    assert seen == [0, 1, 2]
+    assert len(out) == 3 and all(isinstance(e, FrameEstimate) for e in out)
+    assert [e.initialised for e in out] == [True, False, False]  # type: ignore[union-attr]
