@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -154,3 +155,73 @@ def test_pairer_matches_frames_by_timestamp() -> None:
         sets.append(s)
     assert [(s[0].index, s[1].index) for s in sets] == [(1, 0), (2, 1), (3, 2), (4, 3)]
     assert pairer.unpaired == 1
+
+
+class _MjpegCamera:
+    """A real HTTP MJPEG camera on loopback that drops each connection after `per_connection`."""
+
+    def __init__(self, per_connection: int) -> None:
+        from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+        import cv2
+
+        jpegs = [
+            cv2.imencode(".jpg", np.full((120, 160, 3), 40 + 5 * i, np.uint8))[1].tobytes()
+            for i in range(per_connection)
+        ]
+        self.connections = 0
+        outer = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def log_message(self, *args: object) -> None:
+                pass
+
+            def do_GET(self) -> None:
+                outer.connections += 1
+                self.send_response(200)
+                self.send_header("Content-Type", "multipart/x-mixed-replace; boundary=frame")
+                self.end_headers()
+                try:
+                    for j in jpegs:
+                        head = b"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: %d\r\n\r\n"
+                        self.wfile.write(head % len(j) + j + b"\r\n")
+                        time.sleep(0.01)
+                except (BrokenPipeError, ConnectionResetError):
+                    pass
+
+        self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/stream.mjpg"
+        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
+        self.thread.start()
+
+    def close(self) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def test_http_camera_that_drops_is_reopened() -> None:
+    cam = _MjpegCamera(per_connection=15)
+    q = FrameQueue(100)
+    cap = CameraCapture(0, "door", OpenCVSource(cam.url), q, backoff=(0.05, 0.2))
+    cap.start()
+    try:
+        deadline = time.monotonic() + 30
+        while cap.status()["frames"] < 31 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        st = cap.status()
+        assert st["frames"] >= 31 and st["reconnects"] >= 2 and cam.connections >= 3
+        frames = []
+        while (f := q.get()) is not None:
+            frames.append(f)
+        # each connection restarts the frame index; arrival times only grow
+        assert [f.index for f in frames[:16]] == list(range(15)) + [0]
+        assert all(b.t >= a.t for a, b in zip(frames, frames[1:], strict=False))
+        cam.close()  # the camera goes away for good: reconnecting, never given up
+        deadline = time.monotonic() + 30
+        while cap.status()["state"] != RECONNECTING and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert cap.status()["state"] == RECONNECTING and cap.is_alive()
+    finally:
+        cap.stop()
+        cap.join(10)
+        cam.close()
