@@ -99,12 +99,12 @@ def test_walk_is_tracked_with_bounded_error(tracked: Tracked) -> None:
     """Mean lower-body error over the 20 walking frames, the better of the two leg labellings.
 
     Measured on this scene (side view 640x480, M = 27, paper interval and noise),
-    seeds 0-4: 0.10-0.18 m with the better labelling per frame (0.15-0.26 m with the
-    true labels); seed 0, used here, is the worst (0.177). With the paper's M = 81:
-    0.05-0.07 m. For scale, the initial grid's typical pose is ~0.3 m off. The error
-    comes from the initialisation (see the xfail test below) and from the grid's
-    +-5 degrees per frame, less than the knee's 10-13 degrees per frame in swing at
-    20 fps. The bound guards against losing the walker, not for accuracy.
+    seeds 0-4: 0.10-0.16 m with the better labelling per frame (0.15-0.21 m with the
+    true labels); seed 0, used here: 0.134 (0.177 before the toe was put on the floor).
+    With the paper's M = 81: 0.05-0.07 m. For scale, the initial grid's typical pose
+    is ~0.3 m off. The error comes from the initialisation (see the xfail test below)
+    and from the grid's +-5 degrees per frame, less than the knee's 10-13 degrees per
+    frame in swing at 20 fps. The bound guards against losing the walker, not for accuracy.
     """
     errs = [
         min(_lower_body_errors(est, tracked.points[i]))
