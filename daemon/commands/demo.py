@@ -141,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
     if not 3.0 <= args.seconds <= 60.0:
         print("gaitwatch demo: --seconds must be within 3..60", file=sys.stderr)
         return 2
+    if not getattr(args, "verbose", False):
+        logging.getLogger().setLevel(logging.WARNING)  # the printed result is the output
     root = Path(tempfile.mkdtemp(prefix="gaitwatch-demo-"))
     state = root / "state"
     daemon = None
