@@ -217,10 +217,17 @@ class BodyShape:
     r_foot: tuple[float, float]
 
     @classmethod
-    def from_height(cls, height_m: float) -> BodyShape:
-        """Lengths from Winter (2009) fractions of standing height."""
+    def from_height(
+        cls, height_m: float, limb_girth: float = 1.0, torso_girth: float = 1.0
+    ) -> BodyShape:
+        """Lengths from Winter (2009) fractions of standing height.
+
+        ``limb_girth`` and ``torso_girth`` scale the flesh radii of the limbs
+        and of the trunk, pelvis and head, for a slimmer or heavier person.
+        """
         H = float(height_m)
         k = H / 1.72  # flesh radii measured on a 1.72 m adult, scaled isometrically
+        kl, kt = k * limb_girth, k * torso_girth
         return cls(
             height=H,
             thigh=0.245 * H,
@@ -237,15 +244,15 @@ class BodyShape:
             upper_arm=0.186 * H,
             forearm=0.146 * H,
             hand=0.108 * H,
-            r_trunk=(0.105 * k, 0.110 * k),
-            r_head=(0.050 * k, 0.105 * k),
-            r_clavicle=(0.060 * k, 0.055 * k),
-            r_upper_arm=(0.045 * k, 0.037 * k),
-            r_forearm=(0.035 * k, 0.028 * k),
-            r_pelvis=(0.100 * k, 0.100 * k),
-            r_thigh=(0.082 * k, 0.055 * k),
-            r_shank=(0.052 * k, 0.035 * k),
-            r_foot=(0.035 * k, 0.028 * k),
+            r_trunk=(0.105 * kt, 0.110 * kt),
+            r_head=(0.050 * kt, 0.105 * kt),
+            r_clavicle=(0.060 * kt, 0.055 * kt),
+            r_upper_arm=(0.045 * kl, 0.037 * kl),
+            r_forearm=(0.035 * kl, 0.028 * kl),
+            r_pelvis=(0.100 * kt, 0.100 * kt),
+            r_thigh=(0.082 * kl, 0.055 * kl),
+            r_shank=(0.052 * kl, 0.035 * kl),
+            r_foot=(0.035 * kl, 0.028 * kl),
         )
 
 
@@ -287,6 +294,8 @@ class BodyModel:
     """Forward kinematics and flesh of the 31-DOF model for a person of a given height."""
 
     height_m: float
+    limb_girth: float = 1.0
+    torso_girth: float = 1.0
     shape: BodyShape = field(init=False)
     lower: NDArray[np.float64] = field(init=False)
     upper: NDArray[np.float64] = field(init=False)
@@ -299,7 +308,7 @@ class BodyModel:
     def __post_init__(self) -> None:
         if not 0.5 <= self.height_m <= 2.5:
             raise ValueError(f"height_m={self.height_m}: expected a person's height in 0.5-2.5 m")
-        self.shape = BodyShape.from_height(self.height_m)
+        self.shape = BodyShape.from_height(self.height_m, self.limb_girth, self.torso_girth)
         lo = np.array([_RANGES_DEG[n][0] for n in DOF_NAMES], dtype=np.float64)
         hi = np.array([_RANGES_DEG[n][1] for n in DOF_NAMES], dtype=np.float64)
         lo[2], hi[2] = 0.40 * self.height_m, 0.62 * self.height_m
@@ -419,7 +428,7 @@ class BodyModel:
                 _rot(0, -sign * d[f"{side}_ankle_inversion"]),
             )
             heel = ankle + _mv(R_ft, np.array([-s.heel_back, 0.0, -s.ankle_height]))
-            toe = ankle + _mv(R_ft, np.array([s.toe_forward, 0.0, -0.6 * s.ankle_height]))
+            toe = ankle + _mv(R_ft, np.array([s.toe_forward, 0.0, -s.ankle_height]))
             pts[f"{side}_hip"], pts[f"{side}_knee"], pts[f"{side}_ankle"] = hip, knee, ankle
             pts[f"{side}_heel"], pts[f"{side}_toe"] = heel, toe
         # the sacrum is the mid-point of the hip joint centres by construction

@@ -113,6 +113,8 @@ class IPFConfig:
 
     M: int = 81
     interval_deg: float = 10.0
+    # per-DOF multiplier of the interval width (the paper uses one width for all)
+    interval_scale: dict[str, float] = field(default_factory=dict)
     grid_points: int = 3
     interesting: tuple[str, ...] = PAPER_INTERESTING
     noise: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_NOISE))
@@ -127,7 +129,7 @@ class IPFConfig:
             raise ValueError(f"grid_points={self.grid_points}: need at least one value per DOF")
         if self.interval_deg < 0:
             raise ValueError(f"interval_deg={self.interval_deg}: must be >= 0")
-        for name in (*self.interesting, *self.noise, *self.prior):
+        for name in (*self.interesting, *self.noise, *self.prior, *self.interval_scale):
             if name not in DOF_INDEX:
                 raise ValueError(f"{name!r} is not a DOF; expected one of {', '.join(DOF_NAMES)}")
         if self.noise_per not in ("group", "particle"):
@@ -154,12 +156,12 @@ def neighbour_offsets(cfg: IPFConfig) -> NDArray[np.float64]:
     (81, 31)
     """
     if cfg.grid_points == 1:
-        values = np.zeros(1)
+        unit = np.zeros(1)
     else:
-        half = cfg.interval_deg / 2.0
-        values = np.linspace(-half, half, cfg.grid_points)
+        unit = np.linspace(-0.5, 0.5, cfg.grid_points)
     idx = [DOF_INDEX[n] for n in cfg.interesting]
-    grid = np.array(list(itertools.product(values, repeat=len(idx))), dtype=np.float64)
+    widths = [cfg.interval_deg * cfg.interval_scale.get(n, 1.0) for n in cfg.interesting]
+    grid = np.array(list(itertools.product(*[unit * w for w in widths])), dtype=np.float64)
     offsets = np.zeros((grid.shape[0], N_DOF))
     offsets[:, idx] = grid
     return offsets

@@ -162,7 +162,7 @@ def forward_kinematics(Q, L):  # type: ignore[no-untyped-def]
             _chain(R2, 1, -q[l0 + 4], tmp, A)
             _chain(A, 0, -sign * q[l0 + 5], tmp, R3)
             _put(P, n, 15 + side, P[n, 13 + side], R3, -heel_b, 0.0, -ankle_h)
-            _put(P, n, 17 + side, P[n, 13 + side], R3, toe_f, 0.0, -0.6 * ankle_h)
+            _put(P, n, 17 + side, P[n, 13 + side], R3, toe_f, 0.0, -ankle_h)
     return P
 
 
