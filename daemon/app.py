@@ -186,6 +186,7 @@ class Daemon:
         from gaitwatch.api.app import create_app
         from gaitwatch.api.server import ApiServer
 
+        assert self.token is not None  # init_token ran
         app = create_app(database=self.database, token=self.token, health=self.health)
         api = self.config.api
         self.api = ApiServer(app, api.host, api.port, allow_remote=api.allow_remote)

@@ -99,7 +99,7 @@ class OpenCVSource:
         if self._cap is None:
             return False, None
         ok, frame = self._cap.read()
-        return bool(ok), frame if ok else None
+        return bool(ok), np.asarray(frame, np.uint8) if ok and frame is not None else None
 
     def fps(self) -> float | None:
         if self._cap is None:

@@ -59,20 +59,22 @@ class BaseConfig(BaseModel):
 
 class PersonConfig(BaseConfig):
     height_m: float = Field(
-        1.70, ge=0.5, le=2.5, title="Height", description="the person's height in metres"
+        default=1.70, ge=0.5, le=2.5, title="Height", description="the person's height in metres"
     )
 
 
 class CameraConfig(BaseConfig):
     name: str = Field(..., min_length=1, description="human name of the camera ('hallway')")
     source: str | int = Field(
-        0, description="device index or path, a video file, or an rtsp:// / http:// URL"
+        default=0, description="device index or path, a video file, or an rtsp:// / http:// URL"
     )
     calibration: Path = Field(..., description="calibration TOML (spec section 2)")
-    calibration_table: str | None = Field(None, description="table of that file; default the first")
-    pace: bool = Field(True, description="files only: play at the file's frame rate")
+    calibration_table: str | None = Field(
+        default=None, description="table of that file; default the first"
+    )
+    pace: bool = Field(default=True, description="files only: play at the file's frame rate")
     fps: float | None = Field(
-        None, gt=0, le=240, description="frame rate when the source does not report one"
+        default=None, gt=0, le=240, description="frame rate when the source does not report one"
     )
 
     @field_validator("source")
@@ -90,7 +92,7 @@ class StorageConfig(BaseConfig):
         default_factory=lambda: _state_dir() / "gaitwatch.db", description="SQLite file"
     )
     retention_days: int = Field(
-        730,
+        default=730,
         ge=35,  # the nightly report's baseline and trends need 5 weeks of episodes
         le=36500,
         description="episodes older than this are deleted each night",
@@ -98,14 +100,14 @@ class StorageConfig(BaseConfig):
 
 
 class ApiConfig(BaseConfig):
-    allow_remote: bool = Field(False, description="allow a non-loopback bind address")
-    host: str = Field("127.0.0.1", description="bind address; loopback unless allow_remote")
-    port: int = Field(8765, ge=0, le=65535, description="TCP port; 0 picks a free one")
+    allow_remote: bool = Field(default=False, description="allow a non-loopback bind address")
+    host: str = Field(default="127.0.0.1", description="bind address; loopback unless allow_remote")
+    port: int = Field(default=8765, ge=0, le=65535, description="TCP port; 0 picks a free one")
     token_file: Path = Field(
         default_factory=lambda: _state_dir() / "api-token",
         description="bearer token, created on first start with mode 0600",
     )
-    enabled: bool = Field(True, description="serve the REST API")
+    enabled: bool = Field(default=True, description="serve the REST API")
 
     @field_validator("host")
     @classmethod
@@ -128,8 +130,10 @@ _HHMM = re.compile(r"^([01]\d|2[0-3]):([0-5]\d)$")
 
 
 class ReportsConfig(BaseConfig):
-    nightly_at: str = Field("02:00", description="local time HH:MM of the nightly report")
-    timezone: str | None = Field(None, description="IANA zone ('Europe/Paris'); default: system")
+    nightly_at: str = Field(default="02:00", description="local time HH:MM of the nightly report")
+    timezone: str | None = Field(
+        default=None, description="IANA zone ('Europe/Paris'); default: system"
+    )
 
     @field_validator("nightly_at")
     @classmethod
@@ -158,15 +162,18 @@ class ReportsConfig(BaseConfig):
 
 
 class WorkersConfig(BaseConfig):
-    count: int = Field(1, ge=1, le=32, description="tracker worker processes")
+    count: int = Field(default=1, ge=1, le=32, description="tracker worker processes")
     queue_size: int = Field(
-        4, ge=1, le=256, description="episodes waiting for a worker; more are recorded skipped"
+        default=4,
+        ge=1,
+        le=256,
+        description="episodes waiting for a worker; more are recorded skipped",
     )
     episode_timeout_s: float = Field(
-        900.0, gt=0, description="a worker busy longer on one episode is killed (hung)"
+        default=900.0, gt=0, description="a worker busy longer on one episode is killed (hung)"
     )
     stop_timeout_s: float = Field(
-        20.0, ge=0, description="on SIGTERM, how long in-flight episodes may still finish"
+        default=20.0, ge=0, description="on SIGTERM, how long in-flight episodes may still finish"
     )
     tracker: dict[str, int | float | bool | str] = Field(
         default_factory=dict,
@@ -175,13 +182,17 @@ class WorkersConfig(BaseConfig):
 
 
 class SegmentationConfig(BaseConfig):
-    work_width: int = Field(320, ge=32, le=4096, description="segmentation width in pixels")
-    var_threshold: float = Field(24.0, gt=0, description="MOG2 foreground threshold")
-    learning_rate: float = Field(0.002, ge=0, le=1, description="background adaptation per frame")
-    warmup_frames: int = Field(30, ge=0, description="frames of fast learning at start-up")
-    min_area_frac: float = Field(0.004, gt=0, lt=1, description="smallest person blob / frame")
-    max_area_frac: float = Field(0.6, gt=0, le=1, description="largest person blob / frame")
-    freeze_max_frames: int = Field(3000, ge=1, description="longest freeze of a still blob")
+    work_width: int = Field(default=320, ge=32, le=4096, description="segmentation width in pixels")
+    var_threshold: float = Field(default=24.0, gt=0, description="MOG2 foreground threshold")
+    learning_rate: float = Field(
+        default=0.002, ge=0, le=1, description="background adaptation per frame"
+    )
+    warmup_frames: int = Field(default=30, ge=0, description="frames of fast learning at start-up")
+    min_area_frac: float = Field(
+        default=0.004, gt=0, lt=1, description="smallest person blob / frame"
+    )
+    max_area_frac: float = Field(default=0.6, gt=0, le=1, description="largest person blob / frame")
+    freeze_max_frames: int = Field(default=3000, ge=1, description="longest freeze of a still blob")
 
     def params(self) -> SegmentationParams:
         try:
@@ -191,17 +202,23 @@ class SegmentationConfig(BaseConfig):
 
 
 class EpisodeConfig(BaseConfig):
-    min_speed_mps: float = Field(0.25, gt=0, le=5, description="start: floor speed above this")
-    min_distance_m: float = Field(0.8, gt=0, le=50, description="start: moved this far")
-    start_window_s: float = Field(1.5, gt=0, le=30, description="start: within this time")
-    stop_speed_mps: float = Field(0.1, ge=0, le=5, description="stop: slower than this ...")
-    stop_after_s: float = Field(1.5, gt=0, le=60, description="... for this long")
-    lost_after_s: float = Field(0.5, gt=0, le=60, description="end: nobody seen for this long")
-    min_duration_s: float = Field(2.0, ge=0, le=600, description="shorter: recorded too_short")
-    max_duration_s: float = Field(30.0, gt=1, le=600, description="longer walks are split")
-    pre_roll_s: float = Field(0.5, ge=0, le=10, description="frames kept before the start")
+    min_speed_mps: float = Field(
+        default=0.25, gt=0, le=5, description="start: floor speed above this"
+    )
+    min_distance_m: float = Field(default=0.8, gt=0, le=50, description="start: moved this far")
+    start_window_s: float = Field(default=1.5, gt=0, le=30, description="start: within this time")
+    stop_speed_mps: float = Field(default=0.1, ge=0, le=5, description="stop: slower than this ...")
+    stop_after_s: float = Field(default=1.5, gt=0, le=60, description="... for this long")
+    lost_after_s: float = Field(
+        default=0.5, gt=0, le=60, description="end: nobody seen for this long"
+    )
+    min_duration_s: float = Field(
+        default=2.0, ge=0, le=600, description="shorter: recorded too_short"
+    )
+    max_duration_s: float = Field(default=30.0, gt=1, le=600, description="longer walks are split")
+    pre_roll_s: float = Field(default=0.5, ge=0, le=10, description="frames kept before the start")
     max_memory_mb: int = Field(
-        64,
+        default=64,
         ge=1,
         le=65536,
         description="silhouettes of one episode (bit-packed); a longer one is split",
@@ -217,7 +234,7 @@ class EpisodeConfig(BaseConfig):
 
 
 class LoggingConfig(BaseConfig):
-    level: str = Field("INFO", description="DEBUG, INFO, WARNING or ERROR")
+    level: str = Field(default="INFO", description="DEBUG, INFO, WARNING or ERROR")
 
     @field_validator("level")
     @classmethod
@@ -233,13 +250,13 @@ class DaemonConfig(BaseConfig):
 
     person: PersonConfig = Field(default_factory=PersonConfig)
     cameras: list[CameraConfig] = Field(..., min_length=1, max_length=8)
-    storage: StorageConfig = Field(default_factory=StorageConfig)
-    api: ApiConfig = Field(default_factory=ApiConfig)
-    reports: ReportsConfig = Field(default_factory=ReportsConfig)
-    workers: WorkersConfig = Field(default_factory=WorkersConfig)
-    segmentation: SegmentationConfig = Field(default_factory=SegmentationConfig)
-    episodes: EpisodeConfig = Field(default_factory=EpisodeConfig)
-    logging: LoggingConfig = Field(default_factory=LoggingConfig)
+    storage: StorageConfig = Field(default_factory=lambda: StorageConfig())
+    api: ApiConfig = Field(default_factory=lambda: ApiConfig())
+    reports: ReportsConfig = Field(default_factory=lambda: ReportsConfig())
+    workers: WorkersConfig = Field(default_factory=lambda: WorkersConfig())
+    segmentation: SegmentationConfig = Field(default_factory=lambda: SegmentationConfig())
+    episodes: EpisodeConfig = Field(default_factory=lambda: EpisodeConfig())
+    logging: LoggingConfig = Field(default_factory=lambda: LoggingConfig())
 
     @field_validator("cameras")
     @classmethod

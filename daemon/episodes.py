@@ -118,7 +118,7 @@ def floor_position(
             pts.append(p)
     if not pts:
         return None
-    return np.mean(pts, axis=0)
+    return np.asarray(np.mean(pts, axis=0), dtype=np.float64)
 
 
 class EpisodeDetector:

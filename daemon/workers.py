@@ -256,7 +256,7 @@ class WorkerPool:
         self.queue_size = queue_size
         self.episode_timeout_s = episode_timeout_s
         self.episode_fn = episode_fn
-        self._mp = mp.get_context(start_method)
+        self._mp: Any = mp.get_context(start_method)  # typeshed's BaseContext lacks Process
         self._pending: deque[Episode] = deque()
         self._workers: list[_Worker] = []
         self._lock = threading.Lock()

@@ -151,7 +151,7 @@ class SilhouetteInfo:
 def _kernel(size: int) -> NDArray[np.uint8] | None:
     if size <= 1:
         return None
-    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    return np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)), np.uint8)
 
 
 class SilhouetteExtractor:
@@ -219,7 +219,7 @@ class SilhouetteExtractor:
         assert self._work_size is not None
         if (img.shape[1], img.shape[0]) == self._work_size:
             return np.ascontiguousarray(img)
-        return cv2.resize(img, self._work_size, interpolation=cv2.INTER_AREA)
+        return np.asarray(cv2.resize(img, self._work_size, interpolation=cv2.INTER_AREA), np.uint8)
 
     # -- the per-frame step -----------------------------------------------------------------
 
@@ -277,9 +277,9 @@ class SilhouetteExtractor:
 
     def _clean(self, fg: NDArray[np.uint8]) -> NDArray[np.uint8]:
         if self._open is not None:
-            fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, self._open)
+            fg = np.asarray(cv2.morphologyEx(fg, cv2.MORPH_OPEN, self._open), np.uint8)
         if self._close is not None:
-            fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, self._close)
+            fg = np.asarray(cv2.morphologyEx(fg, cv2.MORPH_CLOSE, self._close), np.uint8)
         return fg
 
     def _select(
