@@ -28,6 +28,7 @@ from multiprocessing.connection import Connection, wait
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from gaitwatch.daemon.episodes import Episode
 from gaitwatch.tracker.camera import Camera
@@ -167,6 +168,7 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     tracked = len(overlaps)
     if tracked < 2:
         raise RuntimeError(f"the tracker found the person in {tracked} of {T} frames")
+    points, weights = uniform_time(points, weights, episode.times, episode.fps)
     analysis = analyze_gait(points, episode.fps, weights=weights)
     gait = dict(analysis.parameters)
     quality = gait.get("quality")
@@ -180,6 +182,40 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
         "quality": None,  # carried by gait["quality"]
         "frames_tracked": tracked,
     }
+
+
+def uniform_time(
+    points: dict[str, NDArray[np.float64]],
+    weights: NDArray[np.float64],
+    times: NDArray[np.float64],
+    fps: float,
+) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64]]:
+    """Resample per-frame points (name -> (T, 3)) taken at ``times`` to a uniform ``fps`` grid.
+
+    A live camera whose frames were dropped (the capture queue keeps the newest)
+    gives irregular times, but the gait analysis takes a frame rate. Points are
+    interpolated linearly between tracked frames; grid instants farther than 1.5
+    frame periods from any tracked frame stay NaN (a gap is not invented).
+    """
+    t = np.asarray(times, np.float64) - float(times[0])
+    grid = np.arange(0.0, t[-1] + 0.5 / fps, 1.0 / fps)
+    if grid.size == t.size and np.allclose(grid, t, atol=0.25 / fps):
+        return points, weights
+    tracked = np.isfinite(points["sacrum"][:, 0])
+    tt = t[tracked]
+    out: dict[str, NDArray[np.float64]] = {}
+    if tt.size < 2:
+        nan = np.full((grid.size, 3), np.nan)
+        return {k: nan.copy() for k in points}, np.zeros(grid.size)
+    nearest = np.abs(grid[:, None] - tt[None, :]).min(axis=1)
+    far = nearest > 1.5 / fps
+    for name, P in points.items():
+        Q = np.stack([np.interp(grid, tt, P[tracked, k]) for k in range(3)], axis=1)
+        Q[far] = np.nan
+        out[name] = Q
+    w = np.interp(grid, tt, weights[tracked])
+    w[far] = 0.0
+    return out, w
 
 
 EpisodeFn = Callable[[Episode, WorkerContext], dict[str, Any]]

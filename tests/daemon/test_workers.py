@@ -17,6 +17,7 @@ from gaitwatch.daemon.workers import (
     WorkerPool,
     step_row,
     stride_row,
+    uniform_time,
 )
 from gaitwatch.tracker.scene_setups import side_view
 
@@ -137,3 +138,30 @@ def test_gait_rows_become_storage_rows() -> None:
 
     assert set(step_row(step)) == set(STEP_FIELDS) - {"seq"}
     assert set(row) == set(STRIDE_FIELDS) - {"seq"}
+
+
+def test_irregular_frame_times_are_resampled_to_the_frame_rate() -> None:
+    rng = np.random.default_rng(0)
+    fps = 20.0
+    t_full = np.arange(40) / fps
+    keep = np.sort(rng.choice(40, 30, replace=False))  # a live camera dropped 10 frames
+    keep[0], keep[-1] = 0, 39
+    keep = np.unique(keep)
+    x = 1.2 * t_full  # walking at 1.2 m/s
+    pts = {"sacrum": np.stack([x[keep], np.zeros(keep.size), np.full(keep.size, 0.9)], 1)}
+    out, w = uniform_time(pts, np.ones(keep.size), 100.0 + t_full[keep], fps)
+    assert out["sacrum"].shape == (40, 3)
+    ok = np.isfinite(out["sacrum"][:, 0])
+    assert np.allclose(out["sacrum"][ok, 0], x[ok])
+    # regular times pass through untouched
+    same, _ = uniform_time({"sacrum": np.zeros((40, 3))}, np.ones(40), t_full, fps)
+    assert same["sacrum"].shape == (40, 3)
+
+
+def test_a_long_gap_is_not_invented() -> None:
+    t = np.r_[np.arange(10), np.arange(20, 30)] / 20.0
+    pts = {"sacrum": np.stack([t, np.zeros(20), np.zeros(20)], 1)}
+    out, w = uniform_time(pts, np.ones(20), t, 20.0)
+    assert out["sacrum"].shape == (30, 3)
+    assert np.isnan(out["sacrum"][12:18, 0]).all() and (w[12:18] == 0).all()
+    assert np.isfinite(out["sacrum"][:10, 0]).all()
