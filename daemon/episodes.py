@@ -11,8 +11,18 @@ An episode:
 - **ends** when the person has been slower than ``stop_speed_mps`` for
   ``stop_after_s`` (stopped; the standing frames are cut off) or unseen for
   ``lost_after_s`` (left); the two speed thresholds give the hysteresis;
+- is **cut** when the silhouette jumps in the image farther than a person
+  moves (`JUMP_WIDTHS` of its own width, plus `JUMP_WIDTHS_PER_S` per second
+  since the last consistent frame): a single such frame (sun flare, a door
+  opening) is ignored, as if nobody were seen; `JUMP_RUN` of them in a row
+  mean the largest blob is now someone or something else, and the episode
+  ends at the last consistent frame;
 - is **split** when it reaches ``max_duration_s`` or its silhouettes reach
-  ``max_memory_mb``, and goes on as a new episode.
+  ``max_memory_mb``, and goes on as a new episode;
+- is **trimmed**, when it ends, to the frames from the first to the last on
+  which the silhouette is whole (cut by no side edge of its image): the
+  tracker initialises on its first frame, and a body half through a door is
+  a poor start (measured: it could ruin a whole episode's track).
 
 Silhouettes are held bit-packed (1 bit per pixel) in memory only, and only
 for the frames of an episode and a short pre-roll ring; nothing is written.
@@ -33,6 +43,10 @@ from gaitwatch.tracker.silhouette import SilhouetteInfo
 
 logger = logging.getLogger(__name__)
 
+JUMP_WIDTHS = 1.0  # a centroid jump, in blob widths, beyond which a frame is inconsistent
+JUMP_WIDTHS_PER_S = 2.0  # ... plus this many widths per second since the last good frame
+JUMP_RUN = 3  # inconsistent frames in a row that mean another blob
+
 
 @dataclass
 class Observation:
@@ -41,6 +55,7 @@ class Observation:
     t: float  # seconds (epoch)
     masks: list[NDArray[np.uint8]] = field(repr=False)  # bit-packed mask per camera
     floor: NDArray[np.float64] | None  # (3,) floor point, None when nobody is seen
+    whole: bool = False  # seen, and no silhouette cut by a side edge of its image
 
     @property
     def nbytes(self) -> int:
@@ -102,6 +117,17 @@ def pack(mask: NDArray[np.bool_]) -> NDArray[np.uint8]:
     return np.packbits(mask.reshape(-1))
 
 
+def _whole(infos: list[SilhouetteInfo | None]) -> bool:
+    """No silhouette seen touches the left or right edge of its image."""
+    for info in infos:
+        if info is None:
+            continue
+        x, _, w, _ = info.bbox
+        if x <= 0 or x + w >= info.frame_size[0]:
+            return False
+    return True
+
+
 def floor_position(
     cameras: list[Camera], infos: list[SilhouetteInfo | None]
 ) -> NDArray[np.float64] | None:
@@ -144,6 +170,9 @@ class EpisodeDetector:
         self.active: list[Observation] | None = None
         self._pre: deque[Observation] = deque()
         self._last_seen: float | None = None
+        self._ref: tuple[float, float, float] | None = None  # t, centroid x, y (camera 0)
+        self._outliers = 0
+        self._switch_cut = 0.0
         self._next_id = 1
         self.episodes_started = 0
 
@@ -155,10 +184,18 @@ class EpisodeDetector:
         cfg = self.config
         floor = floor_position(self.cameras, infos)
         seen = any(i is not None for i in infos)
-        obs = Observation(t, [pack(m) for m in masks], floor)
+        done: list[Episode] = []
+        verdict = self._identity(t, infos)
+        if verdict == "outlier":
+            # one inconsistent frame: nobody seen, and no silhouette for the tracker
+            masks = [np.zeros_like(m) for m in masks]
+            floor, seen = None, False
+        elif verdict == "switched" and self.active is not None:
+            done += self._finish("left", cut_after=self._switch_cut)
+            self._last_seen = None
+        obs = Observation(t, [pack(m) for m in masks], floor, whole=seen and _whole(infos))
         if seen:
             self._last_seen = t
-        done: list[Episode] = []
         if self.active is None:
             self._pre.append(obs)
             horizon = cfg.start_window_s + cfg.pre_roll_s
@@ -222,6 +259,28 @@ class EpisodeDetector:
                 return first.t
         return None
 
+    def _identity(self, t: float, infos: list[SilhouetteInfo | None]) -> str:
+        """'ok', 'outlier' (ignore this frame) or 'switched' (another blob), by camera 0."""
+        info = infos[0] if infos else None
+        if info is None:
+            return "ok"
+        cx, cy = info.centroid
+        ref = self._ref
+        if ref is None or t - ref[0] >= self.config.lost_after_s:
+            self._ref, self._outliers = (t, cx, cy), 0
+            return "ok"
+        scale = max(info.bbox[2], 0.3 * info.bbox[3], 1.0)
+        jump = float(np.hypot(cx - ref[1], cy - ref[2])) / scale
+        if jump <= JUMP_WIDTHS + JUMP_WIDTHS_PER_S * (t - ref[0]):
+            self._ref, self._outliers = (t, cx, cy), 0
+            return "ok"
+        self._outliers += 1
+        if self._outliers < JUMP_RUN:
+            return "outlier"
+        self._switch_cut = ref[0]
+        self._ref, self._outliers = (t, cx, cy), 0
+        return "switched"
+
     def _stopped(self, t: float) -> bool:
         cfg = self.config
         assert self.active is not None
@@ -245,6 +304,11 @@ class EpisodeDetector:
         if cut_after is not None:
             frames = [o for o in frames if o.t <= cut_after] or frames[:1]
         self.active = [] if keep_going else None
+        # the tracker initialises on the first frame with a person: give it a whole one
+        # (a body half through the door is a poor start), and end on a whole one too
+        whole = [i for i, o in enumerate(frames) if o.whole]
+        if whole:
+            frames = frames[whole[0] : whole[-1] + 1]
         tracked = [o.floor for o in frames if o.floor is not None]
         dist = 0.0
         if len(tracked) >= 2:

@@ -76,8 +76,9 @@ class SegmentationParams:
         Kernel sizes (working pixels) of the morphological opening (removes
         speckle) and closing (fills holes, joins limbs).
     merge_margin : float
-        Fragments whose box overlaps the person's box grown by this fraction
-        of its size are merged into the person (legs cut off by a chair leg).
+        Fragments (at most half the person's area) whose box lies inside the
+        person's box grown by this fraction of its size are merged into the
+        person (a limb cut off by a chair leg).
     freeze_margin : float
         Learning is frozen in the person's box grown by this fraction.
     freeze_max_frames : int
@@ -309,11 +310,15 @@ class SilhouetteExtractor:
         gx0, gy0, gx1, gy1 = x - mx, y - my, x + w + mx, y + h + my
         keep = [best]
         min_frag = 0.1 * p.min_area_frac * wh
+        max_frag = 0.5 * stats[best, cv2.CC_STAT_AREA]
         for i in range(1, n):
-            if i == best or stats[i, cv2.CC_STAT_AREA] < min_frag:
+            area = stats[i, cv2.CC_STAT_AREA]
+            if i == best or not min_frag <= area <= max_frag:
                 continue
+            # only a piece that lies within the person's grown box (a limb cut off by a
+            # chair leg), never a large change that merely touches it (sun flare, a door)
             fx, fy, fw, fh = stats[i, :4]
-            if fx < gx1 and fx + fw > gx0 and fy < gy1 and fy + fh > gy0:
+            if fx >= gx0 and fx + fw <= gx1 and fy >= gy0 and fy + fh <= gy1:
                 keep.append(i)
         mask = np.isin(labels, keep).astype(np.uint8) * 255
         ys, xs = np.nonzero(mask)

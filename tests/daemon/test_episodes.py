@@ -25,13 +25,15 @@ def _info(x: float, rng: np.random.Generator) -> SilhouetteInfo:
     )  # fmt: skip
 
 
-def _run(xs: list[float | None], config: EpisodeConfig, seed: int = 0) -> list:
+def _run(
+    xs: list[float | None], config: EpisodeConfig, seed: int = 0, mask: np.ndarray = EMPTY
+) -> list:
     rng = np.random.default_rng(seed)
     det = EpisodeDetector([CAM], config)
     out = []
     for i, x in enumerate(xs):
         info = None if x is None else _info(x, rng)
-        out += det.update(100.0 + i / FPS, [EMPTY], [info])
+        out += det.update(100.0 + i / FPS, [mask if info else EMPTY], [info])
     out += det.flush("ended")
     return out
 
@@ -54,8 +56,11 @@ def test_a_walk_across_the_room_is_one_episode() -> None:
     assert len(eps) == 1
     ep = eps[0]
     assert ep.end_reason == "left"
-    # it starts pre_roll_s (0.5 s) before the person entered and keeps every walking frame
-    assert ep.start == pytest.approx(101.0 - 0.5) and ep.end == pytest.approx(100.0 + 79 / FPS)
+    # it holds every frame on which the whole silhouette is in view, and no other
+    u = [CAM.project(np.array([x, 0.0, 0.0]))[0] for x in xs[20:80]]
+    inside = [i + 20 for i, ui in enumerate(u) if ui - 15 > 1 and ui + 15 < 319]
+    assert ep.start == pytest.approx(100.0 + inside[0] / FPS, abs=0.06)
+    assert ep.end == pytest.approx(100.0 + inside[-1] / FPS, abs=0.06)
     assert ep.frames == round((ep.end - ep.start) * FPS) + 1
     assert ep.distance_m == pytest.approx(3.6, abs=0.5)
     assert len(ep.unpack(0)) == 1 and ep.unpack(0)[0].shape == (240, 320)
@@ -110,3 +115,56 @@ def test_memory_bound_splits_too() -> None:
     eps = _run(_walk(-5.0, 1.0, 10.0), cfg)
     assert len(eps) >= 2
     assert max(e.nbytes for e in eps) <= 1024 * 1024
+
+
+@pytest.mark.shared_data
+def test_real_video_walker_is_one_episode() -> None:
+    """sports2d: a woman crosses the park over frames ~30-190, then sun flare and a jumper."""
+    import tomllib
+    from pathlib import Path
+
+    import cv2
+
+    from gaitwatch.tracker.camera import parse_calibration
+    from gaitwatch.tracker.silhouette import SilhouetteExtractor
+
+    data = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "video-sports2d-demo"
+    if not (data / "demo.mp4").exists():
+        pytest.skip(f"{data} is absent (real test data lives in ../shared/data)")
+    cam = parse_calibration(tomllib.loads((data / "Calib_demo.toml").read_text()))[0]
+    cap = cv2.VideoCapture(str(data / "demo.mp4"))
+    ext = SilhouetteExtractor()
+    cfg = EpisodeConfig()
+    det = EpisodeDetector([cam], cfg)
+    eps, i = [], 0
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        mask = ext.apply(frame)
+        eps += det.update(i / 30.0, [mask], [ext.last])
+        i += 1
+    eps += det.flush("ended")
+    walks = [e for e in eps if e.duration_s >= cfg.min_duration_s]
+    assert len(walks) == 1, [(e.start * 30, e.end * 30) for e in eps]
+    start, end = walks[0].start * 30, walks[0].end * 30
+    assert 10 <= start <= 60 and 140 <= end <= 200, (start, end)
+
+
+def test_one_flash_is_ignored_but_another_blob_ends_the_episode() -> None:
+    cfg = EpisodeConfig()
+    walk = [None] * 10 + _walk(-1.8, 1.0, 3.5)
+    flash = list(walk)
+    flash[40] = 1.5  # one frame where the largest blob is elsewhere (a flash, a door)
+    eps = _run(flash, cfg, mask=np.ones((240, 320), bool))
+    assert len(eps) == 1 and eps[0].duration_s > 2.5
+    # the flash frame reaches the tracker as an empty silhouette, its neighbours intact
+    k = int(np.argmin(np.abs(eps[0].times - (100.0 + 40 / FPS))))
+    assert not eps[0].unpack(k)[0].any()
+    assert eps[0].unpack(k - 1)[0].all() and eps[0].unpack(k + 1)[0].all()
+    other = list(walk)
+    for i in range(40, len(other)):
+        other[i] = 1.5  # someone else stands by the far wall from frame 40 on
+    eps = _run(other, cfg)
+    assert eps[0].end_reason == "left"
+    assert eps[0].end == pytest.approx(100.0 + 39 / FPS)
