@@ -274,6 +274,7 @@ class WorkerPool:
     """
 
     QUICK_DEATH_S = 10.0
+    START_TIMEOUT_S = 180.0  # a worker not ready by then (stuck importing) is replaced
 
     def __init__(
         self,
@@ -446,6 +447,7 @@ class WorkerPool:
         for w in workers:
             dead = not w.process.is_alive()
             hung = w.episode is not None and now - w.since > self.episode_timeout_s
+            hung = hung or (not w.ready and now - w.started > self.START_TIMEOUT_S)
             if dead or hung:
                 self._replace(w, hung=hung and not dead)
         self._respawn_due()
