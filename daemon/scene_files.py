@@ -286,6 +286,14 @@ def mocap_scene_files(
         else two_views(size, person_height_m=height)
     )
     shape = BodyShape.heavy(height) if body == "heavy" else BodyShape().scaled(height)
+    # The height a person would state is that of the figure drawn: the top of
+    # the head and hair over the floor (the renderer puts the hair's top
+    # 1.1 head radii above the head point). Trials without head markers get a
+    # head built above their shoulder markers, which can stand well above the
+    # leg-length estimate; telling the tracker that estimate would be telling
+    # it a wrong height.
+    feet = np.fmin(points["l_heel"][:, 2], points["r_heel"][:, 2])
+    stated = float(np.nanmedian(points["head"][:, 2] - feet) + 1.1 * shape.head[2])
     scene = render_scene(points, cams, rng=rng, body=shape, lead_in_frames=round(lead_in_s * fps))
     told = [perturb(c, rng) for c in cams] if calibration_error else None
     events: dict[str, list[float]] = {}
@@ -305,7 +313,8 @@ def mocap_scene_files(
         extra={
             "source": Path(trial_path).name,
             "treadmill": bool(trial.treadmill),
-            "height_m": round(height, 4),
+            "height_m": round(stated, 4),
+            "leg_length_height_m": round(height, 4),
             "setup": setup,
             "seed": seed,
             "body": body,

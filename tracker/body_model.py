@@ -216,6 +216,16 @@ class BodyShape:
     r_shank: tuple[float, float]
     r_foot: tuple[float, float]
 
+    @property
+    def foot_heel_radius(self) -> float:
+        """Radius of the foot's flesh at the heel."""
+        return self.r_foot[0]
+
+    @property
+    def foot_toe_radius(self) -> float:
+        """Radius of the foot's flesh at the toe."""
+        return self.r_foot[1]
+
     @classmethod
     def from_height(
         cls, height_m: float, limb_girth: float = 1.0, torso_girth: float = 1.0
@@ -274,8 +284,8 @@ _CAPSULES: tuple[tuple[str, str, str, str], ...] = (
     ("r_thigh", "r_hip", "r_knee", "r_thigh"),
     ("l_shank", "l_knee", "l_ankle", "r_shank"),
     ("r_shank", "r_knee", "r_ankle", "r_shank"),
-    ("l_foot", "l_heel", "l_toe", "r_foot"),
-    ("r_foot", "r_heel", "r_toe", "r_foot"),
+    ("l_foot", "l_heel_flesh", "l_toe_flesh", "r_foot"),
+    ("r_foot", "r_heel_flesh", "r_toe_flesh", "r_foot"),
 )
 CAPSULE_NAMES: tuple[str, ...] = tuple(c[0] for c in _CAPSULES)
 # The capsules that only the leg DOFs move (used to group renders in the IPF).
@@ -354,7 +364,7 @@ class BodyModel:
         return Q
 
     def extended_points(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """All points (N, 25, 3) in `EXTENDED_POINTS` order, by the compiled kinematics."""
+        """All points (N, 29, 3) in `EXTENDED_POINTS` order, by the compiled kinematics."""
         Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=np.float64)
         return forward_kinematics(Q, self._lengths)
 
@@ -431,6 +441,13 @@ class BodyModel:
             toe = ankle + _mv(R_ft, np.array([s.toe_forward, 0.0, -s.ankle_height]))
             pts[f"{side}_hip"], pts[f"{side}_knee"], pts[f"{side}_ankle"] = hip, knee, ankle
             pts[f"{side}_heel"], pts[f"{side}_toe"] = heel, toe
+            rh, rt = s.r_foot
+            pts[f"{side}_heel_flesh"] = ankle + _mv(
+                R_ft, np.array([-s.heel_back + rh, 0.0, -s.ankle_height + rh])
+            )
+            pts[f"{side}_toe_flesh"] = ankle + _mv(
+                R_ft, np.array([s.toe_forward - rt, 0.0, -s.ankle_height + rt])
+            )
         # the sacrum is the mid-point of the hip joint centres by construction
         return pts
 

@@ -88,7 +88,7 @@ class Camera:
         radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
         xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
         yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-        u = self.K[0, 0] * xd + self.K[0, 1] * yd + self.K[0, 2]
+        u = self.K[0, 0] * xd + self.K[0, 2]  # OpenCV has no skew term
         v = self.K[1, 1] * yd + self.K[1, 2]
         uv = np.stack([u, v], axis=-1)
         uv[z <= 1e-9] = np.nan
@@ -175,8 +175,13 @@ def parse_camera(table: str, data: Mapping[str, Any]) -> Camera:
     K = _numbers(table, "matrix", data["matrix"], (3, 3))
     if K[0, 0] <= 0 or K[1, 1] <= 0:
         raise CalibrationError(f"[{table}] matrix: focal lengths must be positive")
+    if K[0, 1] != 0 or np.any(K[2] != [0.0, 0.0, 1.0]) or K[1, 0] != 0:
+        raise CalibrationError(
+            f"[{table}] matrix: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] "
+            "(OpenCV cameras have no skew)"
+        )
     dist = _numbers(table, "distortions", data.get("distortions", [0.0, 0.0, 0.0, 0.0]), None)
-    if dist.ndim != 1 or dist.size not in (4, 5, 8, 12, 14):
+    if dist.ndim != 1 or dist.size not in (4, 5):
         raise CalibrationError(f"[{table}] distortions: expected 4 or 5 numbers (k1 k2 p1 p2 [k3])")
     rvec = _numbers(table, "rotation", data["rotation"], (3,))
     tvec = _numbers(table, "translation", data["translation"], (3,))

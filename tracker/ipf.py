@@ -13,10 +13,11 @@ One iteration per frame, three steps, no dynamic model:
 3. *Measure*: weigh every particle against the frame's silhouettes. The
    estimate is the heaviest particle.
 
-The white noise on R is drawn once per selected particle and shared by its I
-neighbours (``noise_per="group"``, the default), or drawn for each particle
-(``noise_per="particle"``). Sharing it keeps the I neighbours of a group
-identical but for the leg angles, which the performance work exploits.
+The white noise on R is drawn for each particle (``noise_per="particle"``,
+the default, as the paper's prediction reads), or once per selected particle
+and shared by its I neighbours (``noise_per="group"``), which keeps a group
+identical but for the leg angles. The heaviest particle's own grid keeps its
+R unchanged, so the estimate cannot drift by noise alone.
 
 Initialisation is an exhaustive search over a grid of plausible
 configurations (`initial_grid`), as in the paper.
@@ -118,7 +119,7 @@ class IPFConfig:
     grid_points: int = 3
     interesting: tuple[str, ...] = PAPER_INTERESTING
     noise: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_NOISE))
-    noise_per: str = "group"
+    noise_per: str = "particle"
     prior: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(DEFAULT_PRIOR))
     grounded: bool = True  # root height from the lowest foot (walking has no flight phase)
 
@@ -249,13 +250,18 @@ class IntervalParticleFilter:
         S = S + self.prior_kappa * (self.prior_mean - S)
         sigma = self.sigma * noise_scale
         if cfg.noise_per == "group":
-            S = (
-                S + self.rng.standard_normal(S.shape) * sigma
-            )  # R += white noise, shared by the group
+            # R += white noise, shared by the group; the heaviest particle's group
+            # keeps its R unchanged, so the estimate cannot drift by noise alone
+            # on a frame that did not change
+            noise = self.rng.standard_normal(S.shape) * sigma
+            noise[0] = 0.0
+            S = S + noise
             Q = (S[:, None, :] + self.offsets[None, :, :]).reshape(-1, N_DOF)
         else:
             Q = (S[:, None, :] + self.offsets[None, :, :]).reshape(-1, N_DOF)
-            Q = Q + self.rng.standard_normal(Q.shape) * sigma
+            noise = self.rng.standard_normal(Q.shape) * sigma
+            noise[: self.offsets.shape[0]] = 0.0  # the heaviest particle's grid keeps its R
+            Q = Q + noise
         Q = self.model.clamp(Q)
         return self.model.ground(Q) if cfg.grounded else Q
 

@@ -24,6 +24,10 @@ EXTRA_POINTS: tuple[str, ...] = (
     "trunk_r_top",
     "l_hand",
     "r_hand",
+    "l_heel_flesh",
+    "r_heel_flesh",
+    "l_toe_flesh",
+    "r_toe_flesh",
 )
 EXTENDED_POINTS: tuple[str, ...] = JOINTS + EXTRA_POINTS
 POINT_INDEX: dict[str, int] = {n: i for i, n in enumerate(EXTENDED_POINTS)}
@@ -45,6 +49,8 @@ LENGTH_KEYS: tuple[str, ...] = (
     "upper_arm",
     "forearm",
     "hand",
+    "foot_heel_radius",
+    "foot_toe_radius",
 )
 
 
@@ -92,9 +98,9 @@ def _put(P, n, k, base, R, vx, vy, vz):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True, parallel=True)
 def forward_kinematics(Q, L):  # type: ignore[no-untyped-def]
-    """All 25 extended points (N, 25, 3) of configurations Q (N, 31); L the lengths vector."""
+    """All 29 extended points (N, 29, 3) of configurations Q (N, 31); L the lengths vector."""
     N = Q.shape[0]
-    P = np.empty((N, 25, 3))
+    P = np.empty((N, 29, 3))
     H, thigh, shank, ankle_h, heel_b, toe_f, hip_hw = L[0], L[1], L[2], L[3], L[4], L[5], L[6]
     trunk, tdo, n2h, sh_hw, sh_drop, ua, fa, hand = (
         L[7],
@@ -106,6 +112,7 @@ def forward_kinematics(Q, L):  # type: ignore[no-untyped-def]
         L[13],
         L[14],
     )
+    rh, rt = L[15], L[16]
     for n in nb.prange(N):
         q = Q[n]
         tmp = np.empty((3, 3))
@@ -163,6 +170,10 @@ def forward_kinematics(Q, L):  # type: ignore[no-untyped-def]
             _chain(A, 0, -sign * q[l0 + 5], tmp, R3)
             _put(P, n, 15 + side, P[n, 13 + side], R3, -heel_b, 0.0, -ankle_h)
             _put(P, n, 17 + side, P[n, 13 + side], R3, toe_f, 0.0, -ankle_h)
+            # foot cone centres one radius inside the sole points, so the flesh
+            # ends at the heel, the toe tip and the sole (none below the floor)
+            _put(P, n, 25 + side, P[n, 13 + side], R3, -heel_b + rh, 0.0, -ankle_h + rh)
+            _put(P, n, 27 + side, P[n, 13 + side], R3, toe_f - rt, 0.0, -ankle_h + rt)
     return P
 
 

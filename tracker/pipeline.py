@@ -37,12 +37,17 @@ from gaitwatch.tracker.likelihood import FrameObservation, mask_box
 class TrackerConfig:
     """Everything the tracker can be tuned by; the IPF defaults are the paper's."""
 
-    ipf: IPFConfig = field(default_factory=IPFConfig)
+    # The paper's grid (10 degrees, so +-5 per frame) cannot follow a knee that
+    # swings 10-16 degrees per frame at 20 fps; 20 degrees can (lower-body error
+    # on rendered walks 0.13 m -> 0.09 m, see the closing notes of issue 3).
+    ipf: IPFConfig = field(default_factory=lambda: IPFConfig(interval_deg=20.0))
     target_px: float = 96.0  # person height in pixels at the working resolution
     min_person_px: int = 150  # silhouette area (full resolution) below which nobody is seen
     init_refine_iterations: int = 10  # IPF iterations on the first frame after the grid search
     init_noise_scale: float = 3.0  # wider noise on R during those iterations
-    depth_gain: float = 0.1  # pull of an unseen depth toward the silhouette's floor point
+    depth_gain: float = 0.3  # pull of an unseen depth toward the silhouettes' depth cues
+    depth_cues: tuple[str, ...] = ("height",)  # single-view depth cues to average: floor, height
+    apparent_height: float = 1.01  # silhouette height / body height while walking (shoes, hair)
 
 
 @dataclass(frozen=True)
@@ -78,20 +83,17 @@ def lateral_shift(
     previous: list[float | None],
     current: list[float | None],
     at: NDArray[np.float64],
-    origin: NDArray[np.float64] | None = None,
-    depth_gain: float = 0.0,
-    near_foot_offset: float = 0.0,
-) -> NDArray[np.float64]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
     """Floor displacement (dx, dy) of a point ``at`` (3,) from its silhouettes' sideways motion.
 
     Each camera sees only motion across its image: a column shift du at depth
     Z is a move of du Z / fx along the camera's horizontal axis e. Every camera
     gives one equation e . s = du Z / fx; least squares combines them (two
     cameras 90 degrees apart fix both components, one camera only the lateral
-    one). Along a floor direction no camera sees sideways (the depth of a
-    single view), the point is instead pulled by ``depth_gain`` of the way
-    toward ``origin``, the floor point under the silhouette: that keeps a
-    single view's depth from drifting, without trusting one frame's noisy foot.
+    one: the minimum-norm solution does not move along unseen directions).
+
+    Returns the displacement and the unit floor direction that no camera sees
+    sideways (None when the cameras fix both components).
     """
     rows, rhs = [], []
     for cam, u0, u1 in zip(cameras, previous, current, strict=True):
@@ -108,18 +110,42 @@ def lateral_shift(
         rows.append(e_floor / norm)
         rhs.append((u1 - u0) * depth / cam.K[0, 0] / norm)
     if not rows:
-        return np.zeros(2)
+        return np.zeros(2), None
     A, b = np.array(rows), np.array(rhs)
-    s, _, rank, _ = np.linalg.lstsq(A, b, rcond=None)  # minimum-norm: no motion along unseen axes
-    if rank < 2 and origin is not None and depth_gain > 0:
-        n = np.array([-A[0, 1], A[0, 0]])  # the floor direction no camera sees sideways
-        # orient n away from the first seeing camera
-        cam = cameras[[u is not None for u in current].index(True)]
-        if np.dot(at[:2] - cam.center[:2], n) < 0:
-            n = -n
-        target = float(np.dot(origin - at[:2], n)) + near_foot_offset
-        s = s + depth_gain * target * n
-    return s
+    s, _, rank, _ = np.linalg.lstsq(A, b, rcond=None)
+    unseen = None if rank >= 2 else np.array([-A[0, 1], A[0, 0]])
+    return s, unseen
+
+
+def apparent_height_depth(
+    camera: Camera, mask: NDArray[np.bool_], at: NDArray[np.float64], height_m: float
+) -> float | None:
+    """How far to move ``at`` along the camera's floor direction so a person of ``height_m``
+    standing there spans as many rows as the silhouette does (metres; > 0 is away).
+
+    The apparent height h of a person at depth Z is about f H / Z, so the depth
+    that matches the silhouette is Z h_model / h_silhouette. Unlike the floor
+    point under the feet, this cue hardly depends on the camera's tilt, whose
+    calibration error at a grazing view puts the floor point decimetres off.
+    None when the silhouette touches the image border (the person is cut).
+    """
+    box = mask_box(mask)
+    if box is None:
+        return None
+    x0, y0, x1, y1 = box
+    w, h = camera.size
+    if x0 <= 1 or y0 <= 1 or x1 >= w - 2 or y1 >= h - 2:
+        return None
+    foot = np.array([at[0], at[1], 0.0])
+    uv = camera.project(np.array([foot, foot + [0.0, 0.0, height_m]]))
+    h_model = float(uv[0, 1] - uv[1, 1])
+    h_sil = float(y1 - y0 + 1)
+    z = float(camera.depth(at))
+    axis = camera.R[2]  # optical axis in world coordinates
+    along = float(np.hypot(axis[0], axis[1]))
+    if h_model <= 0 or h_sil <= 0 or z <= 0 or along < 1e-3:
+        return None
+    return (z * h_model / h_sil - z) / along
 
 
 def body_origin(
@@ -177,6 +203,37 @@ class SequenceTracker:
             Q = self.ipf.predict(noise_scale=scale)
             self.ipf.update(Q, self._weigh(obs, Q))
 
+    def _depth_step(
+        self, masks: list[NDArray[np.bool_]], root: NDArray[np.float64], origin: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Floor move of the root toward the depth the silhouettes show, for one view.
+
+        Two cues with independent errors are averaged: the floor point under
+        the silhouette (exact with a good calibration, but a tilt error of
+        half a degree moves it decimetres at a grazing view) and the depth at
+        which the person's apparent height matches (insensitive to tilt, but
+        off by the error of the given height). Each is a move along the
+        camera's floor direction.
+        """
+        moves = []
+        for cam, mask in zip(self.cameras, masks, strict=True):
+            axis = np.array([cam.R[2][0], cam.R[2][1]])
+            norm = np.linalg.norm(axis)
+            if norm < 1e-6 or not mask.any():
+                continue
+            axis /= norm
+            cues = []
+            if "floor" in self.config.depth_cues:
+                cues.append(float(np.dot(origin - root[:2], axis)))
+            if "height" in self.config.depth_cues:
+                height = self.config.apparent_height * self.model.height_m
+                d = apparent_height_depth(cam, mask, root, height)
+                if d is not None:
+                    cues.append(d)
+            if cues:
+                moves.append(np.mean(cues) * axis)
+        return np.mean(moves, axis=0) if moves else np.zeros(2)
+
     def step(self, masks: list[NDArray[np.bool_]]) -> FrameEstimate | None:
         """One frame: the estimate, or None when no camera sees a person."""
         if len(masks) != len(self.cameras):
@@ -199,9 +256,10 @@ class SequenceTracker:
             shift = np.zeros(self.ipf.offsets.shape[1])
             if self._columns is not None:
                 root = self.ipf.estimate[:3]
-                shift[:2] = lateral_shift(
-                    self.cameras, self._columns, columns, root, origin, self.config.depth_gain
-                )
+                lateral, unseen = lateral_shift(self.cameras, self._columns, columns, root)
+                shift[:2] = lateral
+                if unseen is not None and self.config.depth_gain > 0:
+                    shift[:2] += self.config.depth_gain * self._depth_step(masks, root, origin)
             Q = self.ipf.predict(shift)
             self.ipf.update(Q, self._weigh(obs, Q))
         self._columns = columns

@@ -126,7 +126,6 @@ def test_capsules_follow_the_points() -> None:
     for name, a, b in (
         ("l_thigh", "l_hip", "l_knee"),
         ("r_shank", "r_knee", "r_ankle"),
-        ("l_foot", "l_heel", "l_toe"),
         ("r_upper_arm", "r_shoulder", "r_elbow"),
     ):
         c = CAPSULE_NAMES.index(name)
@@ -362,12 +361,6 @@ def test_compiled_kinematics_equal_the_numpy_reference() -> None:
         np.testing.assert_allclose(P[:, i], ref[name], atol=1e-12, err_msg=name)
 
 
-@pytest.mark.xfail(
-    reason="the foot cones are centred on the heel and toe points, which are on the floor: "
-    "half the foot's flesh (r_foot, 3.5 cm) is below z = 0, so the model's silhouette "
-    "reaches below a real sole and the floor point under it lands ~0.1 m nearer the camera",
-    strict=True,
-)
 def test_grounded_flesh_stays_above_the_floor() -> None:
     rng = np.random.default_rng(27)
     model = BodyModel(1.72)

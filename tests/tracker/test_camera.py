@@ -73,11 +73,6 @@ def test_project_matches_cv2_projectPoints(dist: tuple[float, ...]) -> None:
         np.testing.assert_allclose(uv, ref.reshape(-1, 2), atol=1e-6, rtol=0)
 
 
-@pytest.mark.xfail(
-    reason="Camera.project applies the skew K[0, 1]; cv2.projectPoints and cv2.undistortPoints "
-    "(used by pixel_ray / floor_point) ignore it",
-    strict=True,
-)
 def test_project_with_skew_matches_cv2_and_floor_point() -> None:
     rng = np.random.default_rng(17)
     try:
@@ -93,11 +88,6 @@ def test_project_with_skew_matches_cv2_and_floor_point() -> None:
     np.testing.assert_allclose(origin + along[:, None] * dirs, X, atol=1e-6)
 
 
-@pytest.mark.xfail(
-    reason="parse_camera accepts 8, 12 or 14 distortion coefficients (its message says 4 or 5) "
-    "but Camera.project uses only the first 5: the rational model k4-k6 is ignored",
-    strict=True,
-)
 def test_eight_distortion_coefficients_project_like_cv2() -> None:
     text = SPEC_EXAMPLE.replace(
         "distortions = [0.0, 0.0, 0.0, 0.0]",
@@ -272,7 +262,7 @@ def test_format_calibration_round_trips() -> None:
         Camera(
             'hall "east"',
             (1280, 720),
-            np.array([[1001.123456789, 0.25, 640.5], [0.0, 999.987654321, 359.25], [0, 0, 1.0]]),
+            np.array([[1001.123456789, 0.0, 640.5], [0.0, 999.987654321, 359.25], [0, 0, 1.0]]),
             np.array([-0.1234567891234, 0.0456, 1e-4, -2e-4, 0.00789]),
             rng.normal(size=3),
             rng.normal(size=3),

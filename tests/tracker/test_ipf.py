@@ -183,8 +183,9 @@ def test_predict_grid_groups_and_ranges() -> None:
         np.testing.assert_array_equal(G[g][:, R], np.repeat(G[g][:1, R], 81, axis=0))
         # L is the deterministic grid around the selected particle
         np.testing.assert_allclose(G[g][:, LEGS] - S[g][LEGS], ipf.offsets[:, LEGS], atol=1e-9)
-        # and R moved by noise
-        assert np.any(np.abs(G[g][0, R] - S[g][R]) > 1e-6)
+        # and R moved by noise, except in the heaviest particle's group (kept as it was)
+        moved = np.abs(G[g][0, R] - S[g][R]) > 1e-6
+        assert not np.any(moved) if g == 0 else np.any(moved)
     # every particle is grounded
     P = model.points(Q)
     feet = [JOINT_INDEX[n] for n in ("l_heel", "r_heel", "l_toe", "r_toe")]
@@ -201,8 +202,10 @@ def test_predict_noise_per_particle_and_ungrounded() -> None:
     ipf.initialise(Q0, np.arange(4.0))
     G = ipf.predict().reshape(4, 81, N_DOF)
     R = [i for i in range(N_DOF) if i not in LEGS]
-    # each particle has its own noise on R, root_z included
-    for g in range(4):
+    # each particle has its own noise on R, root_z included, but the heaviest
+    # particle's own grid, which keeps its R
+    assert len({tuple(r) for r in G[0][:, R]}) == 1
+    for g in range(1, 4):
         assert len({tuple(r) for r in G[g][:, R]}) == 81
 
 

@@ -16,6 +16,7 @@ from gaitwatch.tracker.pipeline import (
     SequenceTracker,
     TrackerConfig,
     body_origin,
+    apparent_height_depth,
     lateral_shift,
     silhouette_columns,
     track_sequence,
@@ -209,8 +210,8 @@ def test_lateral_shift_two_cameras_recovers_the_displacement() -> None:
         at = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), 0.9])
         s = rng.normal(0.0, 0.05, 2)
         moved = at + np.array([s[0], s[1], 0.0])
-        got = lateral_shift(cams, _columns(cams, at), _columns(cams, moved), at)
-        assert got.shape == (2,)
+        got, unseen = lateral_shift(cams, _columns(cams, at), _columns(cams, moved), at)
+        assert got.shape == (2,) and unseen is None
         # exact up to the linearisation (depth change, lens distortion): a few percent
         assert np.linalg.norm(got - s) < 0.1 * np.linalg.norm(s) + 1e-3, (s, got)
 
@@ -224,7 +225,8 @@ def test_lateral_shift_one_camera_gives_only_the_lateral_component() -> None:
         at = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2), 0.9])
         s = rng.normal(0.0, 0.05, 2)
         moved = at + np.array([s[0], s[1], 0.0])
-        got = lateral_shift([cam], _columns([cam], at), _columns([cam], moved), at)
+        got, unseen = lateral_shift([cam], _columns([cam], at), _columns([cam], moved), at)
+        assert unseen is not None and abs(float(np.dot(unseen, e))) < 1e-12
         lateral = float(np.dot(s, e))
         depth = float(s[0] * e[1] - s[1] * e[0])
         # nothing along the depth, which one view does not see
@@ -234,7 +236,8 @@ def test_lateral_shift_one_camera_gives_only_the_lateral_component() -> None:
         tol = 0.05 * abs(lateral) + abs(xc / zc * depth) + 1e-3
         assert abs(float(np.dot(got, e)) - lateral) < tol, (s, got)
     # a camera that lost the person contributes nothing
-    assert np.all(lateral_shift([cam], [None], [320.0], np.array([0.0, 0.0, 0.9])) == 0.0)
+    none, unseen = lateral_shift([cam], [None], [320.0], np.array([0.0, 0.0, 0.9]))
+    assert np.all(none == 0.0) and unseen is None
 
 
 def test_lateral_shift_from_rendered_silhouettes() -> None:
@@ -247,25 +250,31 @@ def test_lateral_shift_from_rendered_silhouettes() -> None:
     q1[:2] += s
     before = silhouette_columns([_masks(model, c, q0[None, :])[0] for c in cams])
     after = silhouette_columns([_masks(model, c, q1[None, :])[0] for c in cams])
-    got = lateral_shift(cams, before, after, q0[:3])
+    got, _ = lateral_shift(cams, before, after, q0[:3])
     assert np.linalg.norm(got - s) < 0.01, got
 
 
-def test_lateral_shift_single_view_depth_pull() -> None:
-    """One view: along its depth the root is pulled part of the way toward the floor origin."""
+def test_apparent_height_depth_finds_the_silhouettes_distance() -> None:
+    """One view: the depth at which a body of known height spans the silhouette's rows."""
+    model = BodyModel(HEIGHT)
     cam = side_view()  # at -y looking +y: depth is world +y
-    at = np.array([0.1, 0.2, 0.9])
-    u = _columns([cam], at)
-    origin = np.array([0.1, 0.0])  # the floor point under the near foot, 0.2 m nearer
-    got = lateral_shift([cam], u, u, at, origin, depth_gain=0.5, near_foot_offset=0.05)
-    # no sideways motion; depth: 0.5 * ((0.0 - 0.2) + 0.05) along +y (away from the camera)
-    np.testing.assert_allclose(got, [0.0, 0.5 * (-0.2 + 0.05)], atol=1e-12)
-    # no pull without a gain, and none where two views fix both components
-    np.testing.assert_allclose(lateral_shift([cam], u, u, at, origin), 0.0, atol=1e-12)
-    cams = two_views()
-    u2 = _columns(cams, at)
-    got2 = lateral_shift(cams, u2, u2, at, origin, depth_gain=0.5, near_foot_offset=0.05)
-    np.testing.assert_allclose(got2, 0.0, atol=1e-12)
+    q = model.ground(model.neutral(0.0, 0.0, 0.0)[None, :])[0]
+    mask = _masks(model, cam, q[None, :])[0]
+    rows = np.flatnonzero(mask.any(axis=1))
+    drawn = (rows[-1] - rows[0] + 1) / cam.K[1, 1] * float(cam.depth(q[:3]))  # metres tall
+    at = q[:3].copy()
+    # at the right place, the right height asks for (almost) no move
+    assert abs(apparent_height_depth(cam, mask, at, drawn)) < 0.04  # 1 % of 3.6 m (lens, tilt)
+    # 0.3 m too near: move away by about 0.3 m; 0.3 m too far: come nearer
+    near = at + [0.0, -0.3, 0.0]
+    far = at + [0.0, 0.3, 0.0]
+    assert apparent_height_depth(cam, mask, near, drawn) == pytest.approx(0.3, abs=0.05)
+    assert apparent_height_depth(cam, mask, far, drawn) == pytest.approx(-0.3, abs=0.05)
+    # a person cut by the image border tells nothing
+    cut = mask.copy()
+    cut[: rows[0] + 20] = False
+    cut[0, :] = mask.any(axis=0)
+    assert apparent_height_depth(cam, cut, at, drawn) is None
 
 
 def test_track_sequence_reports_progress() -> None:

@@ -1,0 +1,199 @@
+"""`gaitwatch analyze` end to end on rendered video files, and its errors for bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gaitwatch.daemon.cli import main
+from gaitwatch.daemon.offline import load_calibration_file
+from gaitwatch.daemon.scene_files import write_video
+from gaitwatch.tracker.accuracy import lower_body_error, mean_error
+from gaitwatch.tracker.joints import JOINTS
+from gaitwatch.tracker.mocap import load_trial
+
+SPEC_POINTS = (
+    "head",
+    "sacrum",
+    "l_hip",
+    "r_hip",
+    "l_knee",
+    "r_knee",
+    "l_ankle",
+    "r_ankle",
+    "l_toe",
+    "r_toe",
+)
+
+
+@pytest.fixture(scope="module")
+def analyzed(normative_side_scene, tmp_path_factory):
+    """The normative side-view scene run through `gaitwatch analyze` once for the module."""
+    paths, truth = normative_side_scene
+    out = tmp_path_factory.mktemp("analyze")
+    rc = main(
+        [
+            "analyze",
+            *map(str, paths.videos),
+            "--calib",
+            str(paths.calibration),
+            "--height",
+            str(truth["height_m"]),
+            "--json",
+            str(out / "result.json"),
+            "--trc",
+            str(out / "result.trc"),
+        ]
+    )
+    assert rc == 0
+    return json.loads((out / "result.json").read_text()), out, truth
+
+
+def test_json_follows_the_spec(analyzed, normative_side_scene):
+    result, _, truth = analyzed
+    paths, _ = normative_side_scene
+    assert result["version"] == 1
+    assert result["fps"] == pytest.approx(20.0)
+    assert result["cameras"] == ["side"]
+    assert set(SPEC_POINTS) <= set(result["joints"]) and len(result["joints"]) == 19
+    lead = truth["lead_in_frames"]
+    indices = [f["index"] for f in result["frames"]]
+    assert indices == sorted(indices)
+    # nobody is tracked in the empty room, and most frames with the whole body in view are
+    assert min(indices) >= lead
+    cam = load_calibration_file(paths.calibration)[0]
+    in_view = 0
+    for k in range(result["frames_read"]):
+        pts = np.array([truth["points"][n][k] for n in JOINTS])
+        if np.isfinite(pts).all():
+            uv = cam.project(pts)
+            in_view += bool(np.all((uv >= 0) & (uv < cam.size)))
+    assert in_view > 30
+    assert len(indices) >= 0.9 * in_view
+    for f in result["frames"]:
+        assert f["t"] == pytest.approx(f["index"] / 20.0)
+        assert len(f["dof"]) == 31
+        assert 0.0 <= f["weight"] <= 1.0
+        assert set(f["points"]) == set(JOINTS)
+
+
+def test_tracked_points_follow_the_walker(analyzed):
+    result, _, truth = analyzed
+    idx = [f["index"] for f in result["frames"]]
+    est = {n: np.array([f["points"][n] for f in result["frames"]]) for n in JOINTS}
+    gt = {n: truth["points"][n][idx] for n in JOINTS}
+    err = mean_error(lower_body_error(est, gt, allow_swap=True))
+    assert err is not None and err < 0.15, f"lower-body error {err:.3f} m"
+    # the sacrum advances with the walker (1.2 m/s)
+    dx = est["sacrum"][-1, 0] - est["sacrum"][0, 0]
+    assert dx == pytest.approx(1.2 * (idx[-1] - idx[0]) / 20.0, rel=0.15)
+
+
+def test_episode_gait_is_measured(analyzed):
+    result, _, truth = analyzed
+    assert len(result["episodes"]) == 1
+    gait = result["episodes"][0]["gait"]
+    assert gait["speed_mps"] == pytest.approx(truth["params"]["speed_mps"], rel=0.1)
+    assert gait["steps"] >= 4
+
+
+def test_trc_export_reads_back(analyzed):
+    result, out, _ = analyzed
+    trial = load_trial(out / "result.trc")
+    first = result["frames"][0]
+    k = first["index"]  # rows are placed by frame number
+    np.testing.assert_allclose(trial.points["l_knee"][k], first["points"]["l_knee"], atol=2e-5)
+
+
+def _scene_args(normative_side_scene):
+    paths, _ = normative_side_scene
+    return [str(paths.videos[0]), "--calib", str(paths.calibration), "--height", "1.72"]
+
+
+def test_missing_video(normative_side_scene, tmp_path, capsys):
+    args = _scene_args(normative_side_scene)
+    args[0] = str(tmp_path / "nothing.mp4")
+    assert main(["analyze", *args]) == 2
+    assert "nothing.mp4: no such file" in capsys.readouterr().err
+
+
+def test_unreadable_video(normative_side_scene, tmp_path, capsys):
+    bad = tmp_path / "bad.mp4"
+    bad.write_bytes(b"this is not a video")
+    args = _scene_args(normative_side_scene)
+    args[0] = str(bad)
+    assert main(["analyze", *args]) == 2
+    assert "cannot open" in capsys.readouterr().err
+
+
+def test_malformed_calibration_names_table_and_key(normative_side_scene, tmp_path, capsys):
+    calib = tmp_path / "calib.toml"
+    calib.write_text(
+        "[cam_1]\nsize = [640, 480]\nmatrix = [[1, 0], [0, 1]]\n"
+        "rotation = [0, 0, 0]\ntranslation = [0, 0, 1]\n"
+    )
+    args = _scene_args(normative_side_scene)
+    args[2] = str(calib)
+    assert main(["analyze", *args]) == 2
+    err = capsys.readouterr().err
+    assert "[cam_1] matrix" in err and "shape" in err
+
+
+def test_camera_count_must_match(normative_side_scene, capsys):
+    args = _scene_args(normative_side_scene)
+    assert main(["analyze", args[0], *args]) == 2
+    assert "2 video(s) given but the calibration has 1 camera(s)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("height", ["0.3", "2.8"])
+def test_height_out_of_range(normative_side_scene, height, capsys):
+    args = _scene_args(normative_side_scene)
+    args[-1] = height
+    assert main(["analyze", *args]) == 2
+    assert "between 0.5 and 2.5" in capsys.readouterr().err
+
+
+def test_video_without_a_person(normative_side_scene, tmp_path, capsys):
+    paths, truth = normative_side_scene
+    import cv2
+
+    cap = cv2.VideoCapture(str(paths.videos[0]))
+    frames = []
+    for _ in range(truth["lead_in_frames"]):
+        ok, frame = cap.read()
+        assert ok
+        frames.append(frame)
+    cap.release()
+    empty = tmp_path / "empty.mp4"
+    write_video(empty, np.stack(frames * 3), 20.0)
+    args = _scene_args(normative_side_scene)
+    args[0] = str(empty)
+    assert main(["analyze", *args]) == 2
+    assert "no person found" in capsys.readouterr().err
+
+
+def test_help_lists_every_command(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    for name in ("analyze", "gait", "run", "demo", "report", "bench", "calibrate"):
+        assert name in out
+
+
+def test_points_file_from_analyze_feeds_gait(analyzed, capsys):
+    _, out, _ = analyzed
+    assert main(["gait", str(out / "result.json")]) == 0
+    params = json.loads(capsys.readouterr().out)
+    gait = params.get("parameters", params)
+    assert gait["cadence_spm"] is None or 80 < gait["cadence_spm"] < 130
+
+
+def test_paths_are_not_created_on_error(normative_side_scene, tmp_path):
+    args = _scene_args(normative_side_scene)
+    args[-1] = "9"
+    out = tmp_path / "r.json"
+    assert main(["analyze", *args, "--json", str(out)]) == 2
+    assert not out.exists() and not list(Path(tmp_path).iterdir())
