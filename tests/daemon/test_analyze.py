@@ -103,9 +103,12 @@ def test_episode_gait_is_measured(analyzed):
 def test_trc_export_reads_back(analyzed):
     result, out, _ = analyzed
     trial = load_trial(out / "result.trc")
-    first = result["frames"][0]
-    k = first["index"]  # rows are placed by frame number
-    np.testing.assert_allclose(trial.points["l_knee"][k], first["points"]["l_knee"], atol=2e-5)
+    first, last = result["frames"][0], result["frames"][-1]
+    # rows are placed by frame number, counted from the first tracked frame
+    k = last["index"] - first["index"]
+    np.testing.assert_allclose(trial.points["l_knee"][0], first["points"]["l_knee"], atol=2e-5)
+    np.testing.assert_allclose(trial.points["r_ankle"][k], last["points"]["r_ankle"], atol=2e-5)
+    assert trial.fps == pytest.approx(20.0)
 
 
 def _scene_args(normative_side_scene):
@@ -186,9 +189,9 @@ def test_help_lists_every_command(capsys):
 def test_points_file_from_analyze_feeds_gait(analyzed, capsys):
     _, out, _ = analyzed
     assert main(["gait", str(out / "result.json")]) == 0
-    params = json.loads(capsys.readouterr().out)
-    gait = params.get("parameters", params)
+    gait = json.loads(capsys.readouterr().out)["gait"]
     assert gait["cadence_spm"] is None or 80 < gait["cadence_spm"] < 130
+    assert gait["speed_mps"] == pytest.approx(1.2, rel=0.15)
 
 
 def test_paths_are_not_created_on_error(normative_side_scene, tmp_path):

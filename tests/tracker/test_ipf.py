@@ -35,6 +35,7 @@ def _config(**kwargs: object) -> IPFConfig:
     """
     if "prior" in {f.name for f in dataclasses.fields(IPFConfig)}:
         kwargs.setdefault("prior", {})
+    kwargs.setdefault("noise_per", "group")
     return IPFConfig(**kwargs)  # type: ignore[arg-type]
 
 

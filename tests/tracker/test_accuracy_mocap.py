@@ -1,0 +1,55 @@
+"""Accuracy of the whole `analyze` path on scenes rendered from real motion capture.
+
+Each scene is a real walking trial of ``../shared/data/mocap`` rendered
+640x480 at 20 fps by the independent test renderer (its own body shape,
+noise, a shadow, a 0.5 degree / 10 mm calibration error), segmented from the
+video, tracked by the IPF and compared with the trial's joint centres.
+
+The bounds are regression guards set from measurements (see the closing
+note of the tracker issue for the numbers), with room for the run-to-run
+spread of a particle filter; they are looser than the targets the project
+still works toward (0.07 m for one side view, 0.05 m for two views).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gaitwatch.daemon.offline import analyze_videos, load_calibration_file, result_trajectories
+from gaitwatch.tracker.accuracy import lower_body_error, mean_error
+from gaitwatch.tracker.joints import JOINTS
+from tests.utils.scenes import mocap_scene
+
+pytestmark = [pytest.mark.slow, pytest.mark.shared_data]
+
+
+def _track(trial: str, setup: str) -> tuple[float, float, int, int]:
+    paths, truth = mocap_scene(trial, setup, calibration_error=True)
+    cams = load_calibration_file(paths.calibration)
+    result = analyze_videos(paths.videos, cams, truth["height_m"], rng=np.random.default_rng(0))
+    est, idx = result_trajectories(result)
+    gt = {n: truth["points"][n][idx] for n in JOINTS}
+    swapped_ok = mean_error(lower_body_error(est, gt, allow_swap=True))
+    true_labels = mean_error(lower_body_error(est, gt, allow_swap=False))
+    visible = int(np.isfinite(truth["points"]["sacrum"][:, 0]).sum())
+    assert swapped_ok is not None and true_labels is not None
+    return swapped_ok, true_labels, len(idx), visible
+
+
+@pytest.mark.parametrize(
+    ("trial", "bound"), [("motion_capture_walk", 0.13), ("gaitkit_example_healthy", 0.16)]
+)
+def test_side_view(trial: str, bound: float) -> None:
+    err, _, tracked, visible = _track(trial, "side")
+    assert tracked >= 0.7 * visible
+    assert err < bound, f"{trial}: lower-body error {err:.3f} m (legs swapped allowed)"
+
+
+@pytest.mark.parametrize(
+    ("trial", "bound"), [("motion_capture_walk", 0.11), ("subject01_walk1", 0.12)]
+)
+def test_two_views(trial: str, bound: float) -> None:
+    _, err, tracked, visible = _track(trial, "two")
+    assert tracked >= 0.7 * visible
+    assert err < bound, f"{trial}: lower-body error {err:.3f} m (true labels)"
