@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.daemon.episodes import Episode
+from gaitwatch.storage.models import STEP_FIELDS, STRIDE_FIELDS
 from gaitwatch.tracker.camera import Camera
 
 logger = logging.getLogger(__name__)
@@ -105,22 +106,9 @@ def _row(item: Any) -> dict[str, Any]:
 
 
 _SIDE = {"left": "L", "right": "R", "l": "L", "r": "R", "L": "L", "R": "R"}
-# the row keys of storage (gaitwatch.storage.models STEP_FIELDS / STRIDE_FIELDS, less seq)
-STEP_KEYS = ("side", "bout", "heel_strike_s", "toe_off_s", "time_s", "length_m", "width_m")
-STRIDE_KEYS = (
-    "side",
-    "bout",
-    "start_s",
-    "end_s",
-    "time_s",
-    "length_m",
-    "speed_mps",
-    "stance_pct",
-    "swing_pct",
-    "double_support_pct",
-    "knee_rom_deg",
-    "hip_rom_deg",
-)
+# the row keys of storage, less the sequence number the writer assigns
+STEP_KEYS = tuple(k for k in STEP_FIELDS if k != "seq")
+STRIDE_KEYS = tuple(k for k in STRIDE_FIELDS if k != "seq")
 
 
 def step_row(step: Mapping[str, Any]) -> dict[str, Any]:

@@ -18,32 +18,11 @@ from sqlalchemy import REAL, CheckConstraint, ForeignKey, Index, Integer, MetaDa
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 from gaitwatch.storage.types import IsoDate, UTCDateTime
+from gaitwatch.tracker.gait.parameters import PARAMETER_KEYS
 
-#: Episode parameters of INTERFACES.md section 5, in the order of the spec (``quality`` last).
-GAIT_KEYS: tuple[str, ...] = (
-    "speed_mps",
-    "cadence_spm",
-    "step_length_m",
-    "step_length_l_m",
-    "step_length_r_m",
-    "stride_length_m",
-    "step_width_m",
-    "stride_time_s",
-    "stride_time_cv_pct",
-    "stance_pct",
-    "swing_pct",
-    "double_support_pct",
-    "knee_rom_l_deg",
-    "knee_rom_r_deg",
-    "hip_rom_l_deg",
-    "hip_rom_r_deg",
-    "step_asymmetry_pct",
-    "steps",
-    "strides",
-    "duration_s",
-    "distance_m",
-    "quality",
-)
+#: Episode parameters of INTERFACES.md section 5, in the order of the spec (``quality``
+#: last): defined once, beside the code that computes them.
+GAIT_KEYS: tuple[str, ...] = PARAMETER_KEYS
 #: The gait keys that are counts (INTEGER columns); every other key is REAL.
 INTEGER_GAIT_KEYS: frozenset[str] = frozenset({"steps", "strides"})
 
