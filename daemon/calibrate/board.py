@@ -168,7 +168,7 @@ def render_board(spec: BoardSpec, px_per_square: int) -> NDArray[np.uint8]:
 
 def _png_with_dpi(img: NDArray[np.uint8], px_per_metre: int) -> bytes:
     """PNG bytes of ``img`` with a ``pHYs`` chunk so viewers print it at the right size."""
-    ok, buf = cv2.imencode(".png", img)
+    ok, buf = cv2.imencode(".png", img)  # privacy-ok: the printable board, never a camera frame
     if not ok:
         raise BoardError("board: OpenCV could not encode the PNG")
     data = buf.tobytes()
