@@ -122,9 +122,9 @@ def test_walk_is_tracked_with_bounded_error(tracked: Tracked) -> None:
 
 
 @pytest.mark.xfail(
-    reason="on its own rendering the tracker starts with the legs swapped and the root "
-    "~0.1 m too near the camera (body_origin is ~0.16 m too near), then the knees lag "
-    "their swing (grid +-5 deg per frame): 0.10-0.18 m at M = 27",
+    reason="with M = 27 the first frame's grid search can lock onto swapped legs or a wrong "
+    "heading on the tracker's own rendering, and the knees lag their swing: about 0.1 m "
+    "(open work of the tracker issue)",
     strict=True,
 )
 def test_walk_rendered_from_the_model_is_tracked_within_5cm(tracked: Tracked) -> None:
