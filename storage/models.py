@@ -205,31 +205,14 @@ class Stride(Base):
     episode: Mapped[Episode] = relationship(back_populates="stride_rows")
 
 
-#: Per-step and per-stride column names accepted from the gait computation.
-STEP_FIELDS: tuple[str, ...] = (
-    "seq",
-    "side",
-    "bout",
-    "heel_strike_s",
-    "toe_off_s",
-    "time_s",
-    "length_m",
-    "width_m",
+#: Per-step and per-stride column names accepted from the gait computation: the
+#: tables' own columns, less the keys the database assigns.
+_ROW_KEYS_ASSIGNED = ("id", "episode_id")
+STEP_FIELDS: tuple[str, ...] = tuple(
+    c.name for c in Step.__table__.columns if c.name not in _ROW_KEYS_ASSIGNED
 )
-STRIDE_FIELDS: tuple[str, ...] = (
-    "seq",
-    "side",
-    "bout",
-    "start_s",
-    "end_s",
-    "time_s",
-    "length_m",
-    "speed_mps",
-    "stance_pct",
-    "swing_pct",
-    "double_support_pct",
-    "knee_rom_deg",
-    "hip_rom_deg",
+STRIDE_FIELDS: tuple[str, ...] = tuple(
+    c.name for c in Stride.__table__.columns if c.name not in _ROW_KEYS_ASSIGNED
 )
 #: Per-row keys that are whole numbers.
 INTEGER_ROW_FIELDS: frozenset[str] = frozenset({"seq", "bout"})
