@@ -149,17 +149,21 @@ def apparent_height_depth(
 
 
 def body_origin(
-    masks: list[NDArray[np.bool_]], cameras: list[Camera]
+    masks: list[NDArray[np.bool_]],
+    cameras: list[Camera],
+    columns: list[float | None] | None = None,
 ) -> NDArray[np.float64] | None:
-    """Floor point (x, y) under the person, the mean over cameras that see one; None if none."""
+    """Floor point (x, y) under the person, the mean over cameras that see one; None if none.
+
+    ``columns`` are the masks' `silhouette_columns`, when the caller has them already.
+    """
+    if columns is None:
+        columns = silhouette_columns(masks)
     pts = []
-    for mask, cam in zip(masks, cameras, strict=True):
+    for mask, cam, u in zip(masks, cameras, columns, strict=True):
         box = mask_box(mask)
-        if box is None:
+        if box is None or u is None:
             continue
-        cols = np.flatnonzero(mask.any(axis=0))
-        counts = mask[:, cols].sum(axis=0)
-        u = float(np.average(cols, weights=counts))
         p = cam.floor_point(np.array([u, float(box[3])]))
         if np.all(np.isfinite(p)):
             pts.append(p[:2])
@@ -242,12 +246,12 @@ class SequenceTracker:
         if max(int(m.sum()) for m in masks) < self.config.min_person_px:
             self.lost = True
             return None
-        origin = body_origin(masks, self.cameras)
+        columns = silhouette_columns(masks)
+        origin = body_origin(masks, self.cameras, columns)
         if origin is None:
             self.lost = True
             return None
         obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
-        columns = silhouette_columns(masks)
         initialised = self.lost
         if self.lost:
             self._initialise(obs, origin)
