@@ -450,15 +450,15 @@ def _load_trc_trial(
     markers = {k: _to_world(v * scale, axis) for k, v in raw.items()}
     T = next(iter(markers.values())).shape[0]
     notes: list[str] = [f"axes: file {axis.upper()} up -> world z; units {units} x {scale}"]
-    pts: dict[str, Array] = {}
-    # 1. Joint centres given directly (e.g. a gaitwatch --trc export).
+    # 1. Joint centres given directly (e.g. a gaitwatch --trc export). Only a
+    # file that names every joint is one: a marker set's ``L.Knee`` is the
+    # lateral skin marker, five centimetres off the joint centre.
     lookup = {_norm(k): v for k, v in markers.items()}
-    for j in JOINTS:
-        if _norm(j) in lookup:
-            pts[j] = lookup[_norm(j)]
-    if all(j in pts for j in JOINTS):
+    if all(_norm(j) in lookup for j in JOINTS):
+        pts: dict[str, Array] = {j: lookup[_norm(j)] for j in JOINTS}
         notes.append("all joints given by name")
         return MocapTrial(p.stem, fps, pts, _is_treadmill(pts, fps), str(p), markers, None, notes)
+    pts = {}
     m = {r: _find(markers, r) for r in MARKER_ALIASES}
     # 2. Pelvis: Harrington hip centres.
     if "l_hip" not in pts or "r_hip" not in pts:
@@ -768,6 +768,42 @@ def _load_json_trial(p: Path) -> MocapTrial:
     )
 
 
+#: Adult hip joint centres lie 0.15-0.22 m apart (Harrington et al. 2007);
+#: a landmark pair wider than this is on the greater trochanters.
+MAX_HIP_CENTRE_WIDTH_M = 0.28
+#: Greater trochanter to hip joint centre, medially: half the difference
+#: between a typical adult bitrochanteric breadth (about 0.35 m) and
+#: inter-centre width (about 0.17 m).
+TROCHANTER_HALF_OFFSET_M = 0.09
+
+
+def _gaitkit_surface_to_centres(pts: dict[str, Array]) -> list[str]:
+    """Move gaitkit's lateral surface landmarks onto the joint centres, in place.
+
+    The examples' knee and ankle landmarks are lateral (epicondyle,
+    malleolus): left and right knees are 0.26-0.30 m apart and ankles
+    0.18-0.20 m, against 0.08-0.10 m for the heels. Each is moved medially by
+    `KNEE_HALF_WIDTH_M` / `ANKLE_HALF_WIDTH_M`, like a lone lateral marker of
+    a ``.trc``. Hip landmarks wider than `MAX_HIP_CENTRE_WIDTH_M` (the healthy
+    example: 0.36 m) are trochanters and move by `TROCHANTER_HALF_OFFSET_M`.
+    Returns the notes saying what moved.
+    """
+    lateral_r = pts["r_hip"] - pts["l_hip"]  # towards the subject's right
+    lateral_r[..., 2] = 0.0
+    lateral_r = lateral_r / np.linalg.norm(lateral_r, axis=-1, keepdims=True)
+    moves = {"knee": KNEE_HALF_WIDTH_M, "ankle": ANKLE_HALF_WIDTH_M}
+    hip_width = float(np.nanmedian(np.linalg.norm(pts["r_hip"] - pts["l_hip"], axis=-1)))
+    if hip_width > MAX_HIP_CENTRE_WIDTH_M:
+        moves["hip"] = TROCHANTER_HALF_OFFSET_M
+    for joint, half in moves.items():
+        pts[f"r_{joint}"] = pts[f"r_{joint}"] - half * lateral_r
+        pts[f"l_{joint}"] = pts[f"l_{joint}"] + half * lateral_r
+    return [
+        f"{joint}s: lateral landmarks moved medially by {half * 1000:.0f} mm"
+        for joint, half in moves.items()
+    ]
+
+
 def _gaitkit_trial(doc: Mapping[str, Any], p: Path) -> MocapTrial:
     fps = float(doc["fps"])
     frames = doc["angle_frames"]
@@ -784,11 +820,12 @@ def _gaitkit_trial(doc: Mapping[str, Any], p: Path) -> MocapTrial:
     up = _vertical_axis([pts["l_hip"], pts["r_hip"]], [pts["l_heel"], pts["r_heel"]])
     for j in pts:
         pts[j] = _to_world(pts[j] * 0.001, up)
-    pts["sacrum"] = 0.5 * (pts["l_hip"] + pts["r_hip"])
-    pts["neck"] = 0.5 * (pts["l_shoulder"] + pts["r_shoulder"])
     notes = [
         f"gaitkit landmark_positions (mm, {up.upper()} up); sacrum = mid hips; neck = mid shoulders"
     ]
+    notes += _gaitkit_surface_to_centres(pts)
+    pts["sacrum"] = 0.5 * (pts["l_hip"] + pts["r_hip"])
+    pts["neck"] = 0.5 * (pts["l_shoulder"] + pts["r_shoulder"])
     return MocapTrial(
         str(doc.get("name", p.stem)), fps, pts, _is_treadmill(pts, fps), str(p), {}, None, notes
     )

@@ -191,6 +191,9 @@ class SilhouetteExtractor:
         self._frame_size: tuple[int, int] | None = None
         self._freeze_box: tuple[int, int, int, int] | None = None  # working pixels x0 y0 x1 y1
         self._freeze_age = 0
+        # whether a frame after the first showed nobody: the first frame then
+        # held only the room, and a person found later walked in
+        self._seen_empty = False
         self._open = _kernel(self.params.open_px)
         self._close = _kernel(self.params.close_px)
 
@@ -351,6 +354,7 @@ class SilhouetteExtractor:
         else:
             self._freeze_box = None
             self._freeze_age = 0
+            self._seen_empty = self._seen_empty or self.frames > 0
         frozen = self._freeze_box is not None and self._freeze_age < p.freeze_max_frames
         warm = self.frames < p.warmup_frames
         if self._mog is not None:
@@ -358,7 +362,12 @@ class SilhouetteExtractor:
                 return  # the first apply already initialised the model from this frame
             rate = 1.0 / (self.frames + 1) if warm else p.learning_rate
             feed = small
-            if frozen and not warm:
+            # Frozen during warm-up too once the room was seen empty: a person
+            # who walks in while the model still learns fast would otherwise be
+            # half absorbed within a second. A person there from the first frame
+            # is in the initial background, so the fast learning must wash
+            # their ghost out instead.
+            if frozen and (self._seen_empty or not warm):
                 # show the model its own background inside the box, so it learns nothing there
                 feed = small.copy()
                 bx0, by0, bx1, by1 = self._freeze_box  # type: ignore[misc]

@@ -27,6 +27,14 @@ def mocap_file(name: str) -> Path:
     return path
 
 
+def _side_width(trial, joint: str) -> float:
+    """Median left-right distance of a joint pair across the walking direction."""
+    walk = np.nanmean(np.diff(trial.points["sacrum"], axis=0), axis=0)
+    across = np.array([-walk[1], walk[0], 0.0]) / np.hypot(walk[0], walk[1])
+    gap = trial.points[f"l_{joint}"] - trial.points[f"r_{joint}"]
+    return float(abs(np.nanmedian(gap @ across)))
+
+
 def _bone(trial, a: str, b: str) -> np.ndarray:
     return np.linalg.norm(trial.points[a] - trial.points[b], axis=1)
 
@@ -166,6 +174,15 @@ def test_rajagopal_overground() -> None:
     heel = trial.points["r_heel"]
     assert 3.0 < heel[-1, 0] - heel[0, 0] < 3.4  # README: +3.17 m
     assert np.isnan(trial.points["head"]).all()  # no head markers in this set
+    # L.Knee / L.Ankle are lateral skin markers: the centres lie medially of them
+    for side, sgn in (("l", 1.0), ("r", -1.0)):
+        lateral = sgn * (trial.points["l_hip"] - trial.points["r_hip"])
+        lateral /= np.linalg.norm(lateral, axis=1, keepdims=True)
+        for joint, half in (("knee", 0.05), ("ankle", 0.035)):
+            marker = trial.markers[f"{side.upper()}.{joint.capitalize()}"]
+            out = np.einsum("ij,ij->i", marker - trial.points[f"{side}_{joint}"], lateral)
+            assert abs(np.nanmedian(out) - half) < 0.005
+    assert 0.12 < _side_width(trial, "knee") < 0.22  # centres, not the 0.29 m of the markers
 
 
 @pytest.mark.shared_data
@@ -192,6 +209,9 @@ def test_gaitkit_json_is_z_up(name: str) -> None:
     assert 0.7 < z["sacrum"] < 1.1
     if np.isfinite(trial.points["l_shoulder"]).any():
         assert np.nanmean(trial.points["l_shoulder"][:, 2]) > z["sacrum"]
+    # joint centres, not the lateral landmarks (hips of 'healthy' were 0.36 m apart)
+    for joint, lo, hi in (("hip", 0.12, 0.24), ("knee", 0.12, 0.22), ("ankle", 0.08, 0.16)):
+        assert lo < _side_width(trial, joint) < hi, joint
 
 
 @pytest.mark.shared_data

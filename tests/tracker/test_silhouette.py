@@ -216,3 +216,26 @@ def test_sports2d_walker_is_found() -> None:
     for px, py in ((821, 726), (773, 902)):  # MediaPipe left hip and ankle in frame 120
         assert x <= px <= x + w and y <= py <= y + h
     assert h < 600
+
+
+def test_person_walking_in_during_warm_up_is_not_absorbed() -> None:
+    """A person who enters while the model still learns fast keeps a whole silhouette.
+
+    The room is empty for 5 frames, then a slow walker (2 px per frame, so
+    most of the body overlaps the previous frame's) crosses for 25 frames,
+    all within the 30-frame warm-up.
+    """
+    rng = np.random.default_rng(3)
+    room = _room(rng)
+    ext = SilhouetteExtractor()
+    for _ in range(5):
+        ext.apply(_noisy(room, rng))
+    for k in range(25):
+        frame = room.copy()
+        _person(frame, 200 + 2 * k)
+        mask = ext.apply(_noisy(frame, rng))
+    truth = np.zeros((H, W), bool)
+    painted = room.copy()
+    _person(painted, 200 + 2 * 24)
+    truth[(painted != room).any(axis=2)] = True
+    assert _iou(mask, truth) > 0.85
