@@ -169,6 +169,7 @@ class Daemon:
                     source,
                     q,
                     pace=cam_cfg.pace,
+                    loop=cam_cfg.loop,
                     fps=cam_cfg.fps,
                     clock=time.time if source.live else (lambda: epoch),
                 )

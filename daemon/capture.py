@@ -10,6 +10,10 @@ while decoding, so threads run in parallel). Frames go into a small bounded
 - files with ``pace = false`` (replay as fast as possible): the reader waits
   for room instead, so a replay is complete and deterministic.
 
+A file with ``loop = true`` is reopened at its end and played again, for soak
+tests and demos; its media time goes on from where the previous pass ended, so
+frame times keep increasing across passes and episodes and pairing stay right.
+
 Frames never leave the process: they are kept in memory only, segmented and
 forgotten.
 """
@@ -46,7 +50,7 @@ class Frame:
     """One decoded frame of one camera."""
 
     camera: int  # index of the camera in config order
-    index: int  # frame number since the source was (re)opened, 0-based
+    index: int  # frame number since the source was (re)opened (or a loop restarted), 0-based
     t: float  # seconds (epoch); media time for files, arrival time for live sources
     image: NDArray[np.uint8] = field(repr=False)
 
@@ -188,6 +192,8 @@ class CameraCapture(threading.Thread):
     source : a `VideoSource` (normally `OpenCVSource`).
     queue : where frames go.
     pace : files only: deliver at the file's frame rate (else as fast as possible).
+    loop : files only: at the end, reopen the file and play it again; the media time
+        of each pass follows the previous pass's last frame (one frame period later).
     fps : frame rate when the source reports none.
     expected_size : (width, height) of the calibration; frames of another size are corrupt.
     backoff : (first, max) seconds between reconnection attempts of a live source.
@@ -204,6 +210,7 @@ class CameraCapture(threading.Thread):
         queue: FrameQueue,
         *,
         pace: bool = True,
+        loop: bool = False,
         fps: float | None = None,
         expected_size: tuple[int, int] | None = None,
         backoff: tuple[float, float] = (1.0, 30.0),
@@ -215,6 +222,11 @@ class CameraCapture(threading.Thread):
         self.source = source
         self.queue = queue
         self.pace = pace
+        if loop and source.live:
+            raise ValueError(f"camera {name}: loop is for video files only, not a live source")
+        self.loop = loop
+        self.loops = 0  # passes completed (and restarted) of a looping file
+        self._next_t: float | None = None  # media time of the first frame of the next pass
         self.fps_hint = fps
         self.expected_size = expected_size
         self._size_given = expected_size
@@ -242,6 +254,7 @@ class CameraCapture(threading.Thread):
                 "corrupt": self.stats.corrupt,
                 "reconnects": self.stats.reconnects,
                 "error": self.stats.last_error,
+                **({"loops": self.loops} if self.loop else {}),
             }
 
     @property
@@ -288,6 +301,11 @@ class CameraCapture(threading.Thread):
             if outcome == "stopped":
                 return
             if not self.source.live:
+                if outcome == "ended" and self.loop:
+                    with self._lock:
+                        self.loops += 1
+                    logger.debug("camera %s: end of file, pass %d", self.camera_name, self.loops)
+                    continue  # reopened at the top; media time goes on from self._next_t
                 self._set(
                     ENDED if outcome == "ended" else ERROR, None if outcome == "ended" else outcome
                 )
@@ -304,7 +322,8 @@ class CameraCapture(threading.Thread):
         """Deliver frames until a read fails; returns 'stopped', 'ended' or an error text."""
         fps = self.source.fps() or self.fps_hint or 20.0
         self.expected_size = self._size_given  # a reopened camera may come back at another size
-        t0 = self.clock()
+        # a looping file's next pass starts one frame period after the last pass's last slot
+        t0 = self._next_t if self._next_t is not None else self.clock()
         start_mono = time.monotonic()
         index = 0
         bad_run = 0  # failed reads since the last good frame
@@ -321,6 +340,7 @@ class CameraCapture(threading.Thread):
                     index += 1  # the undecodable frame still took its slot in the file's time
                     continue
                 if not self.source.live:
+                    self._next_t = t0 + index / fps  # where a looping file's next pass begins
                     return "ended" if got_any else "the file holds no decodable frame"
                 return "read failed"
             if not self._valid(image):

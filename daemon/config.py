@@ -73,6 +73,10 @@ class CameraConfig(BaseConfig):
         default=None, description="table of that file; default the first"
     )
     pace: bool = Field(default=True, description="files only: play at the file's frame rate")
+    loop: bool = Field(
+        default=False,
+        description="files only: at the end, play the file again (soak tests, demos)",
+    )
     fps: float | None = Field(
         default=None, gt=0, le=240, description="frame rate when the source does not report one"
     )
@@ -85,6 +89,16 @@ class CameraConfig(BaseConfig):
         if isinstance(v, str) and not v.strip():
             raise ValueError("must not be empty: give a device path, a file or a URL")
         return v
+
+    @model_validator(mode="after")
+    def _loop_files_only(self) -> CameraConfig:
+        if self.loop and not _is_file(self.source):
+            kind = "a URL" if _is_stream(self.source) else "a device"
+            raise ValueError(
+                f"loop = true is for video files only, and source {self.source!r} is {kind}; "
+                "remove loop (a live camera never ends)"
+            )
+        return self
 
 
 class StorageConfig(BaseConfig):
@@ -333,6 +347,13 @@ def parse_config(doc: dict[str, Any], base_dir: Path | None = None) -> DaemonCon
 
 def _is_stream(source: str | int) -> bool:
     return isinstance(source, str) and "://" in source
+
+
+def _is_file(source: str | int) -> bool:
+    """Whether a source is a video file (not a device index, /dev path or URL)."""
+    if isinstance(source, int) or source.isdigit() or source.startswith("/dev/"):
+        return False
+    return not _is_stream(source)
 
 
 def _is_relative_file(source: str) -> bool:

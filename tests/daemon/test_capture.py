@@ -225,3 +225,90 @@ def test_http_camera_that_drops_is_reopened() -> None:
         cap.stop()
         cap.join(10)
         cam.close()
+
+
+def _take(cap: CameraCapture, q: FrameQueue, n: int, timeout: float = 30.0) -> list[Frame]:
+    """The first ``n`` frames of a capture that may never end (a looping file), then stop it."""
+    out: list[Frame] = []
+    cap.start()
+    deadline = time.monotonic() + timeout
+    try:
+        while len(out) < n and time.monotonic() < deadline and (cap.is_alive() or len(q)):
+            f = q.get(timeout=0.05)
+            if f is not None:
+                out.append(f)
+    finally:
+        cap.stop()
+        cap.join(10)
+    return out
+
+
+def test_looping_file_plays_again_with_time_going_on(walk_video: Path) -> None:
+    q = FrameQueue(2)  # unpaced: the reader waits for room, so no frame is lost
+    cap = CameraCapture(
+        0, "hall", OpenCVSource(str(walk_video)), q, pace=False, loop=True, clock=lambda: 1000.0
+    )
+    frames = _take(cap, q, 100)  # two and a half passes of the 40-frame file
+    assert len(frames) == 100
+    # media time continues across the end of the file: one frame period per frame, no reset
+    assert np.allclose([f.t for f in frames], 1000.0 + np.arange(100) / 20.0)
+    assert np.all(np.diff([f.t for f in frames]) > 0)
+    # the frame number counts within a pass; the same frame of each pass is the same picture
+    assert [f.index for f in frames] == [i % 40 for i in range(100)]
+    assert np.array_equal(frames[5].image, frames[45].image)
+    assert np.array_equal(frames[5].image, frames[85].image)
+    assert not np.array_equal(frames[5].image, frames[25].image)  # the walker moved
+    st = cap.status()
+    assert st["loops"] == 2 and st["state"] == "running" and st["dropped"] == 0
+    assert not cap.is_alive()  # stop() ends a looping file
+
+
+def test_looping_cameras_stay_paired_across_passes(tmp_path: Path) -> None:
+    from daemon_scene import write_walk_videos
+
+    from gaitwatch.tracker.scene_setups import side_view
+
+    cams = [side_view((320, 240), name="a"), side_view((320, 240), name="b", distance_m=5.0)]
+    videos, _ = write_walk_videos(tmp_path, cams, seconds=1.0, fps=20.0)
+    queues = [FrameQueue(4), FrameQueue(4)]
+    caps = [
+        CameraCapture(
+            i, f"c{i}", OpenCVSource(str(v)), q, pace=False, loop=True, clock=lambda: 50.0
+        )
+        for i, (v, q) in enumerate(zip(videos, queues, strict=True))
+    ]
+    pairer = FramePairer(queues, tolerance=0.025)
+    for c in caps:
+        c.start()
+    sets = []
+    try:
+        while len(sets) < 70:  # three and a half passes of 20 frames
+            s = pairer.next(timeout=5.0)
+            assert s is not None, "a looping camera stopped delivering"
+            sets.append(s)
+    finally:
+        for c in caps:
+            c.stop()
+        for c in caps:
+            c.join(10)
+    assert pairer.unpaired == 0
+    assert [(a.index, b.index) for a, b in sets] == [(i % 20, i % 20) for i in range(70)]
+    assert np.allclose([a.t for a, _ in sets], 50.0 + np.arange(70) / 20.0)
+    assert all(a.t == b.t for a, b in sets)
+
+
+def test_looping_file_that_holds_no_video_is_an_error_not_a_spin(tmp_path: Path) -> None:
+    junk = tmp_path / "notes.mp4"
+    junk.write_text("this is not a video\n" * 100)
+    q = FrameQueue(4)
+    cap = CameraCapture(0, "hall", OpenCVSource(str(junk)), q, pace=False, loop=True)
+    _drain(cap, q)
+    st = cap.status()
+    assert st["state"] == ERROR and st["loops"] == 0
+
+
+def test_loop_is_refused_on_a_live_source() -> None:
+    with pytest.raises(ValueError, match="loop is for video files only"):
+        CameraCapture(
+            0, "door", OpenCVSource("rtsp://127.0.0.1:8554/cam"), FrameQueue(2), loop=True
+        )

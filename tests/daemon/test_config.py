@@ -140,3 +140,17 @@ def test_example_config_is_valid(tmp_path: Path) -> None:
     text = example.read_text()
     cfg = parse_config(__import__("tomllib").loads(text))
     assert cfg.cameras[0].name
+
+
+def test_loop_is_for_video_files_only() -> None:
+    def cam(source: object, **kw: object) -> dict:
+        return {"cameras": [{"name": "a", "source": source, "calibration": "c.toml", **kw}]}
+
+    assert parse_config(MINIMAL).cameras[0].loop is False
+    assert parse_config(cam("walk.mp4", loop=True)).cameras[0].loop is True
+    for source, kind in ((0, "a device"), ("/dev/video0", "a device"), ("rtsp://h/cam", "a URL")):
+        (msg,) = _errors(cam(source, loop=True))
+        assert msg.startswith("cameras[0]: loop = true is for video files only")
+        assert kind in msg and "remove loop" in msg
+    (msg,) = _errors(cam("walk.mp4", loop="sometimes"))
+    assert msg.startswith("cameras[0].loop: ")
