@@ -232,43 +232,81 @@ class IntervalParticleFilter:
         self.particles, self.weights = Q, W
 
     def predict(
-        self, shift: NDArray[np.float64] | None = None, noise_scale: float = 1.0
+        self,
+        shift: NDArray[np.float64] | None = None,
+        noise_scale: float = 1.0,
+        *,
+        M: int | None = None,
+        interval_factor: float = 1.0,
+        prior: bool = True,
+        damp_axis: NDArray[np.float64] | None = None,
+        damp: float = 1.0,
     ) -> NDArray[np.float64]:
         """Selection and prediction: the (M * I, 31) particles to weigh next.
 
         ``shift`` (31,) is added to every selected particle before its grid is
         built: the pipeline passes the displacement of the body origin seen in
         the silhouettes, so the root follows the person without a dynamic model.
+        ``M`` (default: the configuration's) and ``interval_factor`` (scales the
+        grid) serve a refinement pass on the same frame: fewer particles, a
+        finer grid (see `SequenceTracker`); ``prior=False`` skips the posture
+        pull, which belongs to the frame-to-frame step only. ``damp_axis``, a
+        unit floor direction (2,), scales the root's noise along it by ``damp``:
+        the pipeline damps the depth that no camera sees sideways, which the
+        silhouette can hardly tell and a depth cue sets instead.
         """
         if self.particles is None or self.weights is None:
             raise RuntimeError("the filter has no particles yet: call initialise() first")
         cfg = self.config
-        S, _ = select_distinct(self.particles, self.weights, cfg.M)  # (M, 31)
+        S, _ = select_distinct(self.particles, self.weights, cfg.M if M is None else M)
         if shift is not None:
             S = S + shift
-        # R <- R + kappa (mean - R): the weak posture prior (zero kappa elsewhere)
-        S = S + self.prior_kappa * (self.prior_mean - S)
+        if prior:
+            # R <- R + kappa (mean - R): the weak posture prior (zero kappa elsewhere)
+            S = S + self.prior_kappa * (self.prior_mean - S)
         sigma = self.sigma * noise_scale
+        offsets = self.offsets * interval_factor
         if cfg.noise_per == "group":
             # R += white noise, shared by the group; the heaviest particle's group
             # keeps its R unchanged, so the estimate cannot drift by noise alone
             # on a frame that did not change
             noise = self.rng.standard_normal(S.shape) * sigma
             noise[0] = 0.0
-            S = S + noise
-            Q = (S[:, None, :] + self.offsets[None, :, :]).reshape(-1, N_DOF)
+            S = S + _damped(noise, damp_axis, damp)
+            Q = (S[:, None, :] + offsets[None, :, :]).reshape(-1, N_DOF)
         else:
-            Q = (S[:, None, :] + self.offsets[None, :, :]).reshape(-1, N_DOF)
+            Q = (S[:, None, :] + offsets[None, :, :]).reshape(-1, N_DOF)
             noise = self.rng.standard_normal(Q.shape) * sigma
-            noise[: self.offsets.shape[0]] = 0.0  # the heaviest particle's grid keeps its R
-            Q = Q + noise
+            noise[: offsets.shape[0]] = 0.0  # the heaviest particle's grid keeps its R
+            Q = Q + _damped(noise, damp_axis, damp)
         Q = self.model.clamp(Q)
         return self.model.ground(Q) if cfg.grounded else Q
 
-    def update(self, Q: NDArray[np.float64], W: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Measure step: keep the weighed particles; returns the estimate."""
+    def update(
+        self, Q: NDArray[np.float64], W: NDArray[np.float64], *, merge: bool = False
+    ) -> NDArray[np.float64]:
+        """Measure step: keep the weighed particles; returns the estimate.
+
+        ``merge=True`` adds them to the particles already held (a refinement
+        pass on the same frame), so the next selection chooses among both.
+        """
+        if merge and self.particles is not None and self.weights is not None:
+            Q = np.concatenate([self.particles, np.atleast_2d(Q)])
+            W = np.concatenate([self.weights, np.asarray(W, dtype=np.float64)])
         self.initialise(Q, W)
         return self.estimate
+
+
+def _damped(
+    noise: NDArray[np.float64], axis: NDArray[np.float64] | None, factor: float
+) -> NDArray[np.float64]:
+    """``noise`` (N, 31) with its root x/y component along the unit floor ``axis`` scaled."""
+    if axis is None or factor == 1.0:
+        return noise
+    e = np.asarray(axis, dtype=np.float64)
+    along = noise[:, :2] @ e
+    noise[:, :2] -= (1.0 - factor) * along[:, None] * e
+    return noise
 
 
 def initial_grid(

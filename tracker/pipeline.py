@@ -20,6 +20,7 @@ Recommended use::
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
@@ -48,6 +49,22 @@ class TrackerConfig:
     depth_gain: float = 0.3  # pull of an unseen depth toward the silhouettes' depth cues
     depth_cues: tuple[str, ...] = ("height",)  # single-view depth cues to average: floor, height
     apparent_height: float = 1.01  # silhouette height / body height while walking (shoes, hair)
+    # A second, finer pass on each frame: the refine_M heaviest particles, each
+    # with a grid refine_interval_factor as wide (0 turns it off).
+    refine_M: int = 0
+    refine_interval_factor: float = 1.0 / 3.0
+    refine_noise_scale: float = 0.3
+    # With one camera, the root's noise along its optical axis is scaled by this:
+    # the silhouette hardly shows depth; the depth cues set it instead.
+    depth_noise_scale: float = 1.0
+    # Heading pulled by this fraction per frame toward the axis of travel (the
+    # root's path over travel_window frames, once it spans travel_min_m), either
+    # way along it: a first frame with the legs together leaves the heading
+    # ambiguous by tens of degrees, and walking goes along the body's axis
+    # (forward or, seldom, backward).
+    heading_pull: float = 0.0
+    travel_window: int = 10
+    travel_min_m: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -148,6 +165,26 @@ def apparent_height_depth(
     return (z * h_model / h_sil - z) / along
 
 
+def travel_axis_offset(
+    path: NDArray[np.float64], heading_deg: float, min_distance_m: float
+) -> float | None:
+    """Signed degrees from ``heading_deg`` to the nearer way along the axis of travel.
+
+    ``path`` (K, 2) is the root's recent floor positions, oldest first. The
+    axis runs from the first to the last; the nearer of its two ways is taken,
+    so a person walking backward is not turned round. None when the path is
+    shorter than ``min_distance_m`` (standing, or too few frames to tell).
+    """
+    d = path[-1] - path[0]
+    if np.hypot(d[0], d[1]) < min_distance_m:
+        return None
+    travel = float(np.degrees(np.arctan2(d[1], d[0])))
+    off = (travel - heading_deg + 180.0) % 360.0 - 180.0
+    if abs(off) > 90.0:
+        off = (off + 360.0) % 360.0 - 180.0
+    return off
+
+
 def body_origin(
     masks: list[NDArray[np.bool_]],
     cameras: list[Camera],
@@ -190,6 +227,7 @@ class SequenceTracker:
         self.rng = rng if rng is not None else np.random.default_rng()
         self.ipf = IntervalParticleFilter(self.model, self.config.ipf, self.rng)
         self._columns: list[float | None] | None = None
+        self._path: deque[NDArray[np.float64]] = deque(maxlen=max(self.config.travel_window, 2))
         self.lost = True
         self.likelihood_evaluations = 0
 
@@ -238,6 +276,13 @@ class SequenceTracker:
                 moves.append(np.mean(cues) * axis)
         return np.mean(moves, axis=0) if moves else np.zeros(2)
 
+    def _heading_pull(self, heading: float) -> float:
+        """Heading change (degrees) of this frame toward the axis of travel."""
+        if self.config.heading_pull <= 0 or len(self._path) < self._path.maxlen:  # type: ignore[operator]
+            return 0.0
+        off = travel_axis_offset(np.array(self._path), heading, self.config.travel_min_m)
+        return 0.0 if off is None else self.config.heading_pull * off
+
     def step(self, masks: list[NDArray[np.bool_]]) -> FrameEstimate | None:
         """One frame: the estimate, or None when no camera sees a person."""
         if len(masks) != len(self.cameras):
@@ -254,19 +299,31 @@ class SequenceTracker:
         obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
         initialised = self.lost
         if self.lost:
+            self._path.clear()
             self._initialise(obs, origin)
             self.lost = False
         else:
             shift = np.zeros(self.ipf.offsets.shape[1])
+            unseen = None
             if self._columns is not None:
                 root = self.ipf.estimate[:3]
                 lateral, unseen = lateral_shift(self.cameras, self._columns, columns, root)
                 shift[:2] = lateral
                 if unseen is not None and self.config.depth_gain > 0:
                     shift[:2] += self.config.depth_gain * self._depth_step(masks, root, origin)
-            Q = self.ipf.predict(shift)
+            shift[3] = self._heading_pull(self.ipf.estimate[3])
+            Q = self.ipf.predict(shift, damp_axis=unseen, damp=self.config.depth_noise_scale)
             self.ipf.update(Q, self._weigh(obs, Q))
+            if self.config.refine_M > 0:
+                Q = self.ipf.predict(
+                    noise_scale=self.config.refine_noise_scale,
+                    M=self.config.refine_M,
+                    interval_factor=self.config.refine_interval_factor,
+                    prior=False,
+                )
+                self.ipf.update(Q, self._weigh(obs, Q), merge=True)
         self._columns = columns
+        self._path.append(self.ipf.estimate[:2].copy())
         q = self.ipf.estimate.copy()
         P = self.model.points(q)[0]
         overlap = float(obs.overlap(self.model, q[None, :])[0])

@@ -193,6 +193,55 @@ def test_predict_grid_groups_and_ranges() -> None:
     np.testing.assert_allclose(P[:, feet, 2].min(axis=1), 0.0, atol=1e-9)
 
 
+def test_refinement_pass_finer_grid_fewer_particles_merged() -> None:
+    """A refinement pass: the M' heaviest, a grid interval_factor as wide, merged on update."""
+    rng = np.random.default_rng(54)
+    model = BodyModel(1.72)
+    cfg = _config(M=9, noise={})  # no noise: the grid alone
+    ipf = IntervalParticleFilter(model, cfg, np.random.default_rng(2))
+    Q0 = _mid_range(model, rng, 40)
+    W0 = rng.random(40)
+    ipf.initialise(Q0, W0)
+    S, _ = select_distinct(Q0, W0, 3)
+    Q = ipf.predict(M=3, interval_factor=1.0 / 3.0, prior=False)
+    assert Q.shape == (3 * 81, N_DOF)
+    G = Q.reshape(3, 81, N_DOF)
+    for g in range(3):
+        np.testing.assert_allclose(
+            G[g][:, LEGS] - S[g][LEGS], ipf.offsets[:, LEGS] / 3.0, atol=1e-9
+        )
+    # merged: the refined particles join the frame's, and the heaviest of all is the estimate
+    W = np.full(Q.shape[0], W0.max() / 2)
+    W[5] = W0.max() * 2
+    est = ipf.update(Q, W, merge=True)
+    assert ipf.particles is not None and ipf.particles.shape[0] == 40 + 3 * 81
+    np.testing.assert_array_equal(est, Q[5])
+    # without merge, the new particles replace the old
+    ipf.update(Q, W)
+    assert ipf.particles.shape[0] == 3 * 81
+
+
+@pytest.mark.parametrize("noise_per", ["group", "particle"])
+def test_predict_damps_root_noise_along_an_axis(noise_per: str) -> None:
+    """The root's noise along the damped floor axis shrinks; across it, it stays."""
+    rng = np.random.default_rng(55)
+    model = BodyModel(1.72)
+    cfg = _config(M=9, noise_per=noise_per)
+    ipf = IntervalParticleFilter(model, cfg, np.random.default_rng(3))
+    Q0 = _mid_range(model, rng, 40)
+    ipf.initialise(Q0, rng.random(40))
+    S, _ = select_distinct(Q0, ipf.weights, 9)
+    axis = np.array([0.6, 0.8])
+    Q = ipf.predict(damp_axis=axis, damp=0.0).reshape(9, 81, N_DOF)
+    moved = Q[:, :, :2] - S[:, None, :2]
+    np.testing.assert_allclose(moved @ axis, 0.0, atol=1e-12)
+    across = moved @ np.array([-0.8, 0.6])
+    assert np.std(across[1:]) > 0.5 * DEFAULT_NOISE["root_x"]
+    half = ipf.predict(damp_axis=axis, damp=0.5).reshape(9, 81, N_DOF)
+    spread = np.std((half[1:, :, :2] - S[1:, None, :2]) @ axis)
+    assert 0.3 * DEFAULT_NOISE["root_x"] < spread < 0.7 * DEFAULT_NOISE["root_x"]
+
+
 def test_predict_noise_per_particle_and_ungrounded() -> None:
     rng = np.random.default_rng(54)
     model = BodyModel(1.72)

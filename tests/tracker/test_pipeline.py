@@ -20,6 +20,7 @@ from gaitwatch.tracker.pipeline import (
     lateral_shift,
     silhouette_columns,
     track_sequence,
+    travel_axis_offset,
 )
 from gaitwatch.tracker.render import project_capsules, render_mask
 from gaitwatch.tracker.scene_setups import side_view, two_views
@@ -293,3 +294,24 @@ def test_track_sequence_reports_progress() -> None:
     assert seen == [0, 1, 2]
     assert len(out) == 3 and all(isinstance(e, FrameEstimate) for e in out)
     assert [e.initialised for e in out] == [True, False, False]  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize(
+    ("path_end", "heading", "expected"),
+    [
+        ((1.0, 0.0), 55.0, -55.0),  # walking along +x, body turned 55 deg: back toward 0
+        ((1.0, 0.0), 170.0, 10.0),  # walking backward along +x: toward 180, not 0
+        ((-1.0, 0.0), -10.0, 10.0),  # walking along -x facing +x: backward, toward 0
+        ((0.0, 1.0), 80.0, 10.0),
+        ((0.1, 0.1), 40.0, None),  # 0.14 m: too short to tell
+    ],
+)
+def test_travel_axis_offset(
+    path_end: tuple[float, float], heading: float, expected: float | None
+) -> None:
+    path = np.linspace([0.0, 0.0], path_end, 10)
+    off = travel_axis_offset(path, heading, 0.3)
+    if expected is None:
+        assert off is None
+    else:
+        assert off == pytest.approx(expected)
