@@ -297,6 +297,30 @@ class IntervalParticleFilter:
         return self.estimate
 
 
+def leg_search(
+    model: BodyModel,
+    q: NDArray[np.float64],
+    hip_deg: tuple[float, ...] = (-25.0, -10.0, 5.0, 20.0, 35.0, 50.0),
+    knee_deg: tuple[float, ...] = (0.0, 20.0, 40.0, 60.0),
+) -> NDArray[np.float64]:
+    """Configurations that are ``q`` but for one leg, set to each hip x knee pair of a grid.
+
+    A per-leg version of the exhaustive initial search: the IPF's grid moves a
+    leg by half an interval per frame, so a leg that locked onto the other
+    leg's silhouette (both model legs on one image leg, a side view's classic
+    failure) could never jump back. Returns (2 * len(hip) * len(knee), 31),
+    clamped and grounded.
+    """
+    pairs = np.array(list(itertools.product(hip_deg, knee_deg)), dtype=np.float64)
+    out = []
+    for side in ("l", "r"):
+        Q = np.repeat(np.asarray(q, dtype=np.float64)[None, :], pairs.shape[0], axis=0)
+        Q[:, DOF_INDEX[f"{side}_hip_flexion"]] = pairs[:, 0]
+        Q[:, DOF_INDEX[f"{side}_knee_flexion"]] = pairs[:, 1]
+        out.append(Q)
+    return model.ground(model.clamp(np.concatenate(out)))
+
+
 def _damped(
     noise: NDArray[np.float64], axis: NDArray[np.float64] | None, factor: float
 ) -> NDArray[np.float64]:

@@ -29,14 +29,21 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.ipf import IntervalParticleFilter, IPFConfig, initial_grid
+from gaitwatch.tracker.ipf import IntervalParticleFilter, IPFConfig, initial_grid, leg_search
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.likelihood import FrameObservation, mask_box
 
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    """Everything the tracker can be tuned by; the IPF defaults are the paper's."""
+    """Everything the tracker can be tuned by; the IPF defaults are the paper's.
+
+    The additions to the paper's one IPF layer per frame (refinement pass,
+    leg search, damped depth noise, heading pull) each lowered the lower-body
+    error on mocap scenes rendered side-on, three trials x three seeds:
+    0.087 m without them, 0.067 m with all four (two views: 0.051 -> 0.045 m);
+    they add 2235 likelihoods to the 6561 of a frame.
+    """
 
     # The paper's grid (10 degrees, so +-5 per frame) cannot follow a knee that
     # swings 10-16 degrees per frame at 20 fps; 20 degrees can (lower-body error
@@ -51,20 +58,23 @@ class TrackerConfig:
     apparent_height: float = 1.01  # silhouette height / body height while walking (shoes, hair)
     # A second, finer pass on each frame: the refine_M heaviest particles, each
     # with a grid refine_interval_factor as wide (0 turns it off).
-    refine_M: int = 0
+    refine_M: int = 27
     refine_interval_factor: float = 1.0 / 3.0
     refine_noise_scale: float = 0.3
     # With one camera, the root's noise along its optical axis is scaled by this:
     # the silhouette hardly shows depth; the depth cues set it instead.
-    depth_noise_scale: float = 1.0
+    depth_noise_scale: float = 0.33
     # Heading pulled by this fraction per frame toward the axis of travel (the
     # root's path over travel_window frames, once it spans travel_min_m), either
     # way along it: a first frame with the legs together leaves the heading
     # ambiguous by tens of degrees, and walking goes along the body's axis
     # (forward or, seldom, backward).
-    heading_pull: float = 0.0
+    heading_pull: float = 0.1
     travel_window: int = 10
     travel_min_m: float = 0.3
+    # Each frame, also weigh the estimate with either leg set to each pose of a
+    # coarse grid (`ipf.leg_search`), so a leg stuck on the wrong image leg can jump.
+    leg_search: bool = True
 
 
 @dataclass(frozen=True)
@@ -314,6 +324,9 @@ class SequenceTracker:
             shift[3] = self._heading_pull(self.ipf.estimate[3])
             Q = self.ipf.predict(shift, damp_axis=unseen, damp=self.config.depth_noise_scale)
             self.ipf.update(Q, self._weigh(obs, Q))
+            if self.config.leg_search:
+                Q = leg_search(self.model, self.ipf.estimate)
+                self.ipf.update(Q, self._weigh(obs, Q), merge=True)
             if self.config.refine_M > 0:
                 Q = self.ipf.predict(
                     noise_scale=self.config.refine_noise_scale,

@@ -15,6 +15,7 @@ from gaitwatch.tracker.ipf import (
     IntervalParticleFilter,
     IPFConfig,
     initial_grid,
+    leg_search,
     neighbour_offsets,
     select_distinct,
 )
@@ -417,3 +418,25 @@ def test_posture_prior_pulls_unseen_dofs_toward_their_mean() -> None:
     expected[D["l_hip_abduction"]] = 8.0 + 0.25 * (2.0 - 8.0)
     expected[D["trunk_rotation"]] = -10.0 + 0.5 * (0.0 + 10.0)
     np.testing.assert_allclose(Q[0], expected, atol=1e-12)
+
+
+def test_leg_search_lets_a_stuck_leg_jump_back() -> None:
+    """Both model legs on one image leg: the per-leg grid holds the true pose and wins."""
+    model = BodyModel(1.72)
+    truth = _walking_pose(model)
+    truth[D["l_hip_flexion"]], truth[D["l_knee_flexion"]] = 20.0, 0.0
+    truth[D["r_hip_flexion"]], truth[D["r_knee_flexion"]] = -10.0, 20.0
+    truth = model.ground(truth)[0]
+    stuck = truth.copy()
+    stuck[D["l_hip_flexion"]], stuck[D["l_knee_flexion"]] = -10.0, 20.0  # on the right leg
+    stuck = model.ground(stuck)[0]
+    Q = leg_search(model, stuck)
+    assert Q.shape == (2 * 6 * 4, N_DOF)
+    # every candidate differs from `stuck` in one leg's hip and knee flexion only
+    others = [i for i in range(N_DOF) if i not in LEGS and i != D["root_z"]]
+    np.testing.assert_array_equal(Q[:, others], np.repeat(stuck[None, others], Q.shape[0], 0))
+    obs = _observe(model, truth)
+    W = obs.weights(model, Q)
+    best = Q[int(np.argmax(W))]
+    assert W.max() > obs.weights(model, stuck[None, :])[0]
+    assert _lower_body_error(model, best, truth) < 0.05
