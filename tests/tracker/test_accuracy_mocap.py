@@ -7,8 +7,10 @@ video, tracked by the IPF and compared with the trial's joint centres.
 
 The bounds are regression guards set from measurements (see the closing
 note of the tracker issue for the numbers), with room for the run-to-run
-spread of a particle filter; they are looser than the targets the project
-still works toward (0.07 m for one side view, 0.05 m for two views).
+spread of a particle filter (three seeds: side view 0.057-0.062 m on the
+Rajagopal trial, 0.049-0.067 m on gaitkit's, 0.075-0.099 m on Gait2354's;
+two views 0.042-0.049 m); the targets are 0.07 m for one side view and
+0.05 m for two views.
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ def _track(trial: str, setup: str) -> tuple[float, float, int, int]:
 
 
 @pytest.mark.parametrize(
-    ("trial", "bound"), [("motion_capture_walk", 0.13), ("gaitkit_example_healthy", 0.16)]
+    ("trial", "bound"),
+    [("motion_capture_walk", 0.08), ("gaitkit_example_healthy", 0.09), ("subject01_walk1", 0.12)],
 )
 def test_side_view(trial: str, bound: float) -> None:
     err, _, tracked, visible = _track(trial, "side")
@@ -47,7 +50,8 @@ def test_side_view(trial: str, bound: float) -> None:
 
 
 @pytest.mark.parametrize(
-    ("trial", "bound"), [("motion_capture_walk", 0.11), ("subject01_walk1", 0.12)]
+    ("trial", "bound"),
+    [("motion_capture_walk", 0.06), ("subject01_walk1", 0.065), ("gaitkit_example_healthy", 0.06)],
 )
 def test_two_views(trial: str, bound: float) -> None:
     _, err, tracked, visible = _track(trial, "two")
