@@ -120,6 +120,8 @@ def run_bench(
         "frames": n,
         "fps": round(n / track_s, 3) if track_s > 0 else None,
         "likelihoods_per_s": round(timings["likelihoods"] / track_s) if track_s > 0 else None,
+        # the IPF layer's particles plus the refinement pass and the leg search
+        "likelihoods_per_frame": round(timings["likelihoods"] / n) if n else None,
         "cores": numba.get_num_threads(),
         "cpu_count": os.cpu_count(),
         "segment_fps": round(n / timings["segment_s"], 2) if timings["segment_s"] > 0 else None,
