@@ -15,7 +15,8 @@ multiprocessing resource tracker) and the number of episodes in the SQLite
 database. At the end it prints a table and one JSON line: per process the RSS
 at start (first sample), after 10 minutes, peak and end, and the slope of RSS
 in MB per hour fitted over the second half of the run (start-up growth such
-as lazily compiled numba kernels and allocator warm-up excluded).
+as lazily compiled numba kernels and allocator warm-up excluded), and the
+median RSS of each 10 minutes (single samples catch per-episode peaks).
 
 Usage::
 
@@ -32,6 +33,7 @@ import os
 import signal
 import socket
 import sqlite3
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -168,6 +170,11 @@ def summarise(series: dict[str, list[tuple[float, float, float]]], minutes: floa
         at10 = min(pts, key=lambda p: abs(p[0] - 600.0))
         half = [(t, v) for t, v, _ in pts if t >= end_t / 2]
         s = slope_mb_per_h(half)
+        # medians per 10 minutes: robust to the per-episode peaks a single sample can catch
+        windows = [
+            [v for t, v, _ in pts if k * 600.0 <= t < (k + 1) * 600.0]
+            for k in range(int(end_t // 600.0) + 1)
+        ]
         out[name] = {
             "start_mb": round(pts[0][1], 1),
             "at_10min_mb": round(at10[1], 1) if end_t >= 600 else None,
@@ -178,6 +185,7 @@ def summarise(series: dict[str, list[tuple[float, float, float]]], minutes: floa
             "first_s": round(pts[0][0]),
             "last_s": round(end_t),
             "slope_mb_per_h_second_half": None if s is None else round(s, 2),
+            "median_mb_per_10min": [round(statistics.median(w), 1) for w in windows if w],
         }
     return out
 
