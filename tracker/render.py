@@ -53,10 +53,21 @@ def project_capsules(
     a = cam.project(A)
     b = cam.project(B)
     f = 0.5 * (cam.K[0, 0] + cam.K[1, 1])
+    zA, zB = cam.depth(A), cam.depth(B)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ra = f * rA / cam.depth(A)
-        rb = f * rB / cam.depth(B)
+        ra = f * rA / zA
+        rb = f * rB / zB
+    # A segment reaching nearer than NEAR_M to the lens (a particle placed on
+    # or behind a camera) would project to coordinates of 1e20 pixels and
+    # radii of 1e5: skipped like a segment behind the camera.
+    near = (zA < NEAR_M) | (zB < NEAR_M)
+    a[near] = np.nan
+    b[near] = np.nan
     return a, b, ra, rb
+
+
+#: Segments nearer than this to a camera (metres along its axis) are not drawn.
+NEAR_M = 0.1
 
 
 # ------------------------------------------------------------- span geometry
@@ -184,16 +195,17 @@ def _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h):  # type:
         ):
             continue
         tang = _hull_tangents(ax, ay, ar, bx, by, br)
-        ylo = int(np.ceil(min(ay - ar, by - br)))
-        yhi = int(np.floor(max(ay + ar, by + br)))
+        # clip in floating point first: a float beyond int64 has no integer value
+        ylo = int(np.ceil(max(min(ay - ar, by - br), roi_y0 - 1.0)))
+        yhi = int(np.floor(min(max(ay + ar, by + br), roi_y0 + roi_h)))
         ylo = max(ylo, roi_y0)
         yhi = min(yhi, roi_y0 + roi_h - 1)
         for y in range(ylo, yhi + 1):
             lo, hi = _row_span(float(y), ax, ay, ar, bx, by, br, tang)
             if lo > hi:
                 continue
-            x0 = max(int(np.ceil(lo)), roi_x0)
-            x1 = min(int(np.floor(hi)), roi_x0 + roi_w - 1)
+            x0 = max(int(np.ceil(max(lo, roi_x0 - 1.0))), roi_x0)
+            x1 = min(int(np.floor(min(hi, roi_x0 + roi_w))), roi_x0 + roi_w - 1)
             if x0 <= x1:
                 _set_bits(buf[y - roi_y0], x0 - roi_x0, x1 - roi_x0)
 

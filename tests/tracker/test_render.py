@@ -205,3 +205,24 @@ def test_project_capsules_radii_and_centres() -> None:
     a2, _, _, _ = project_capsules(cam, behind, behind, rA, rB)
     assert np.all(np.isnan(a2))
     assert not render_mask(a2, a2, ra, rb, cam.size).any()
+
+
+@pytest.mark.timeout(60)
+def test_segments_at_the_lens_are_skipped_and_huge_coordinates_do_not_hang() -> None:
+    """A particle placed on a camera (the other camera's body origin) must not stall the
+    rasteriser: segments nearer than NEAR_M are skipped, far-out spans are clipped."""
+    cam = side_view()
+    eye = cam.center
+    axis = cam.R[2]
+    A = np.array([[eye + 0.01 * axis, eye + 3.0 * axis]])  # (1, 2, 3): at the lens, 3 m out
+    B = np.array([[eye + 2.0 * axis, eye + 3.0 * axis + [0.0, 0.0, 0.5]]])
+    r = np.array([0.1, 0.1])
+    a, b, ra, rb = project_capsules(cam, A, B, r, r)
+    assert np.isnan(a[0, 0]).all() and np.isfinite(a[0, 1]).all()
+    sil = PackedSilhouette(np.zeros((cam.size[1], cam.size[0]), bool))
+    nc, ns, nm = overlap_counts(sil, a, b, ra, rb)
+    assert nc[0] == 0 and nm[0] > 0  # only the far segment is drawn
+    # coordinates beyond int64 (what the lens segment gave before it was skipped)
+    a[0, 0], b[0, 0], ra[0, 0], rb[0, 0] = (-1.6e23, 4e22), (4.3e22, -1e23), 1.7e5, 2.0e5
+    nc, ns, nm = overlap_counts(sil, a, b, ra, rb)
+    assert 0 < nm[0] <= cam.size[0] * cam.size[1]
