@@ -37,13 +37,19 @@ from gaitwatch.tracker.camera import Camera
 logger = logging.getLogger(__name__)
 
 # Keys of [workers.tracker]: TrackerConfig fields, and the IPF's own under their names.
-TRACKER_KEYS = ("target_px", "min_person_px", "init_refine_iterations", "init_noise_scale")
+TRACKER_KEYS = (
+    "target_px",
+    "min_person_px",
+    "init_refine_iterations",
+    "init_noise_scale",
+    "refine_M",
+    "leg_search",
+)
 IPF_KEYS = ("M", "interval_deg", "grid_points", "noise_per", "grounded")
 
 
 def tracker_config(overrides: Mapping[str, Any]) -> Any:
     """A `TrackerConfig` from the ``[workers.tracker]`` table; ValueError names a bad key."""
-    from gaitwatch.tracker.ipf import IPFConfig
     from gaitwatch.tracker.pipeline import TrackerConfig
 
     unknown = sorted(set(overrides) - set(TRACKER_KEYS) - set(IPF_KEYS))
@@ -52,8 +58,10 @@ def tracker_config(overrides: Mapping[str, Any]) -> Any:
             f"workers.tracker: unknown key(s) {', '.join(unknown)}; accepted: "
             f"{', '.join(TRACKER_KEYS + IPF_KEYS)}"
         )
-    ipf = IPFConfig(**{k: v for k, v in overrides.items() if k in IPF_KEYS})
-    return TrackerConfig(ipf=ipf, **{k: v for k, v in overrides.items() if k in TRACKER_KEYS})
+    # the tracker's own defaults (not IPFConfig's, which are the paper's), then the overrides
+    base = TrackerConfig()
+    ipf = replace(base.ipf, **{k: v for k, v in overrides.items() if k in IPF_KEYS})
+    return replace(base, ipf=ipf, **{k: v for k, v in overrides.items() if k in TRACKER_KEYS})
 
 
 @dataclass(frozen=True)

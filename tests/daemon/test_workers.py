@@ -8,6 +8,7 @@ import threading
 import time
 
 import numpy as np
+import pytest
 from daemon_scene import sleepy_episode
 
 from gaitwatch.daemon.episodes import Episode
@@ -165,3 +166,17 @@ def test_a_long_gap_is_not_invented() -> None:
     assert out["sacrum"].shape == (30, 3)
     assert np.isnan(out["sacrum"][12:18, 0]).all() and (w[12:18] == 0).all()
     assert np.isfinite(out["sacrum"][:10, 0]).all()
+
+
+def test_tracker_config_starts_from_the_tracker_defaults() -> None:
+    """[workers.tracker] overrides the product's tracker defaults, not the paper's bare IPF."""
+    from gaitwatch.daemon.workers import tracker_config
+    from gaitwatch.tracker.pipeline import TrackerConfig
+
+    default = TrackerConfig()
+    assert tracker_config({}) == default
+    tuned = tracker_config({"M": 27, "refine_M": 0, "leg_search": False})
+    assert tuned.ipf.M == 27 and tuned.ipf.interval_deg == default.ipf.interval_deg
+    assert tuned.refine_M == 0 and not tuned.leg_search
+    with pytest.raises(ValueError, match="unknown key"):
+        tracker_config({"particles": 100})
