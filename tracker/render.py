@@ -47,23 +47,56 @@ def project_capsules(
     """Project capsules (N, C, 3) with radii (C,) into a camera.
 
     Returns pixel centres ``a, b`` (N, C, 2) and pixel radii ``ra, rb`` (N, C):
-    r_px = f * r / depth (f the mean focal length). Segments behind the camera
-    get NaN centres and are skipped by the rasteriser.
+    r_px = f * r / depth (f the mean focal length). The projection is
+    `Camera.project`'s (OpenCV's model, up to five distortion coefficients),
+    compiled: in numpy it cost a quarter of a frame. A segment reaching
+    nearer than `NEAR_M` to the lens (a particle placed on or behind a
+    camera) gets NaN centres and is skipped by the rasteriser: it would
+    project to 1e20 pixels.
     """
-    a = cam.project(A)
-    b = cam.project(B)
-    f = 0.5 * (cam.K[0, 0] + cam.K[1, 1])
-    zA, zB = cam.depth(A), cam.depth(B)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ra = f * rA / zA
-        rb = f * rB / zB
-    # A segment reaching nearer than NEAR_M to the lens (a particle placed on
-    # or behind a camera) would project to coordinates of 1e20 pixels and
-    # radii of 1e5: skipped like a segment behind the camera.
-    near = (zA < NEAR_M) | (zB < NEAR_M)
+    d = np.zeros(5)
+    d[: min(5, cam.dist.size)] = cam.dist[:5]
+    A = np.ascontiguousarray(A, dtype=np.float64)
+    B = np.ascontiguousarray(B, dtype=np.float64)
+    K = cam.K
+    args = (cam.R, cam.tvec, K[0, 0], K[1, 1], K[0, 2], K[1, 2], d, NEAR_M)
+    a, ra = _project_points(A, np.asarray(rA, dtype=np.float64), *args)
+    b, rb = _project_points(B, np.asarray(rB, dtype=np.float64), *args)
+    near = np.isnan(a[..., 0]) | np.isnan(b[..., 0])
     a[near] = np.nan
     b[near] = np.nan
     return a, b, ra, rb
+
+
+@nb.njit(cache=True, parallel=True)
+def _project_points(X, r, R, t, fx, fy, cx, cy, d, near):  # type: ignore[no-untyped-def]
+    """Pixels (N, C, 2) and pixel radii (N, C) of points X (N, C, 3) with radii r (C,)."""
+    N, C = X.shape[0], X.shape[1]
+    uv = np.empty((N, C, 2))
+    rad = np.empty((N, C))
+    f = 0.5 * (fx + fy)
+    k1, k2, p1, p2, k3 = d[0], d[1], d[2], d[3], d[4]
+    for n in nb.prange(N):
+        for c in range(C):
+            x0, y0, z0 = X[n, c, 0], X[n, c, 1], X[n, c, 2]
+            xc = R[0, 0] * x0 + R[0, 1] * y0 + R[0, 2] * z0 + t[0]
+            yc = R[1, 0] * x0 + R[1, 1] * y0 + R[1, 2] * z0 + t[1]
+            zc = R[2, 0] * x0 + R[2, 1] * y0 + R[2, 2] * z0 + t[2]
+            if not zc >= near:
+                uv[n, c, 0] = np.nan
+                uv[n, c, 1] = np.nan
+                rad[n, c] = np.nan
+                continue
+            x = xc / zc
+            y = yc / zc
+            r2 = x * x + y * y
+            radial = 1.0 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
+            xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+            yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+            uv[n, c, 0] = fx * xd + cx
+            uv[n, c, 1] = fy * yd + cy
+            rad[n, c] = f * r[c] / zc
+    return uv, rad
 
 
 #: Segments nearer than this to a camera (metres along its axis) are not drawn.

@@ -226,3 +226,22 @@ def test_segments_at_the_lens_are_skipped_and_huge_coordinates_do_not_hang() -> 
     a[0, 0], b[0, 0], ra[0, 0], rb[0, 0] = (-1.6e23, 4e22), (4.3e22, -1e23), 1.7e5, 2.0e5
     nc, ns, nm = overlap_counts(sil, a, b, ra, rb)
     assert 0 < nm[0] <= cam.size[0] * cam.size[1]
+
+
+def test_compiled_projection_matches_the_camera_model() -> None:
+    """project_capsules (numba) gives Camera.project's pixels and f r / depth radii."""
+    rng = np.random.default_rng(77)
+    cam = side_view()
+    cam = type(cam)(
+        cam.name, cam.size, cam.K, np.array([-0.12, 0.03, 0.001, -0.002, 0.004]),
+        cam.rvec, cam.tvec, cam.table,
+    )  # fmt: skip
+    A = rng.uniform([-1.5, -1.0, 0.0], [1.5, 1.0, 1.8], (50, 17, 3))
+    B = A + rng.normal(0.0, 0.2, A.shape)
+    rA, rB = rng.uniform(0.02, 0.1, 17), rng.uniform(0.02, 0.1, 17)
+    a, b, ra, rb = project_capsules(cam, A, B, rA, rB)
+    np.testing.assert_allclose(a, cam.project(A), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(b, cam.project(B), rtol=1e-12, atol=1e-9)
+    f = 0.5 * (cam.K[0, 0] + cam.K[1, 1])
+    np.testing.assert_allclose(ra, f * rA / cam.depth(A), rtol=1e-12)
+    np.testing.assert_allclose(rb, f * rB / cam.depth(B), rtol=1e-12)
