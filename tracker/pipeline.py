@@ -75,6 +75,8 @@ class TrackerConfig:
     # Each frame, also weigh the estimate with either leg set to each pose of a
     # coarse grid (`ipf.leg_search`), so a leg stuck on the wrong image leg can jump.
     leg_search: bool = True
+    # Frames the initial search waits for a camera to see the person whole.
+    init_wait_frames: int = 10
 
 
 @dataclass(frozen=True)
@@ -237,6 +239,7 @@ class SequenceTracker:
         self.rng = rng if rng is not None else np.random.default_rng()
         self.ipf = IntervalParticleFilter(self.model, self.config.ipf, self.rng)
         self._columns: list[float | None] | None = None
+        self._waited = 0  # frames a cut silhouette has delayed the initial search
         self._path: deque[NDArray[np.float64]] = deque(maxlen=max(self.config.travel_window, 2))
         self.lost = True
         self.likelihood_evaluations = 0
@@ -293,6 +296,23 @@ class SequenceTracker:
         off = travel_axis_offset(np.array(self._path), heading, self.config.travel_min_m)
         return 0.0 if off is None else self.config.heading_pull * off
 
+    def _may_initialise(self, masks: list[NDArray[np.bool_]]) -> bool:
+        """Whether to run the initial grid search on this frame.
+
+        Not while every camera sees the person cut by the image border (walking
+        in): the grid would fit a partial silhouette, at full resolution since
+        its height is small, which took 1.7 s instead of 0.5 s. After
+        ``init_wait_frames`` such frames it goes ahead anyway (a view that
+        always cuts the feet must still be tracked).
+        """
+        for mask, cam in zip(masks, self.cameras, strict=True):
+            box = mask_box(mask)
+            w, h = cam.size
+            if box is not None and box[0] > 1 and box[1] > 1 and box[2] < w - 2 and box[3] < h - 2:
+                return True
+        self._waited += 1
+        return self._waited > self.config.init_wait_frames
+
     def step(self, masks: list[NDArray[np.bool_]]) -> FrameEstimate | None:
         """One frame: the estimate, or None when no camera sees a person."""
         if len(masks) != len(self.cameras):
@@ -306,9 +326,12 @@ class SequenceTracker:
         if origin is None:
             self.lost = True
             return None
+        if self.lost and not self._may_initialise(masks):
+            return None
         obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
         initialised = self.lost
         if self.lost:
+            self._waited = 0
             self._path.clear()
             self._initialise(obs, origin)
             self.lost = False

@@ -10,6 +10,7 @@ import pytest
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.ipf import IPFConfig
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
+from gaitwatch.tracker.likelihood import mask_box
 from gaitwatch.tracker.normative_walk import angle_curve
 from gaitwatch.tracker.pipeline import (
     FrameEstimate,
@@ -79,11 +80,15 @@ class Tracked:
 
 @pytest.fixture(scope="module")
 def tracked() -> Tracked:
-    """20 frames of walk, 2 empty frames, then the walker re-entering 1.3 m further on."""
+    """20 frames of walk, 2 empty frames, then the walker re-entering 0.6 m further on.
+
+    (Whole in view: a walker cut by the border is initialised only once seen
+    whole, `test_initial_search_waits_for_a_whole_silhouette`.)
+    """
     model = BodyModel(HEIGHT)
     cam = side_view()  # 640x480, lens distortion
     walk = _walk(model, WALK_FRAMES, x0=-0.6)
-    back = _walk(model, REENTRY_FRAMES, x0=walk[-1, 0] + 1.3, t0=1.7)
+    back = _walk(model, REENTRY_FRAMES, x0=walk[-1, 0] + 0.6, t0=1.7)
     truth = np.vstack([walk, np.full((GAP_FRAMES, 31), np.nan), back])
     empty = np.zeros((cam.size[1], cam.size[0]), bool)
     masks = _masks(model, cam, walk) + [empty] * GAP_FRAMES + _masks(model, cam, back)
@@ -162,7 +167,7 @@ def test_empty_masks_give_none_and_reentry_reinitialises(tracked: Tracked) -> No
     first_back = est[WALK_FRAMES + GAP_FRAMES]
     assert first_back is not None and first_back.initialised
     assert all(e is not None and not e.initialised for e in est[WALK_FRAMES + GAP_FRAMES + 1 :])
-    # found where the walker now is (1.3 m further on), not where they were lost
+    # found where the walker now is (0.6 m further on), not where they were lost
     for i in range(WALK_FRAMES + GAP_FRAMES, len(est)):
         e = est[i]
         assert e is not None
@@ -315,3 +320,19 @@ def test_travel_axis_offset(
         assert off is None
     else:
         assert off == pytest.approx(expected)
+
+
+def test_initial_search_waits_for_a_whole_silhouette() -> None:
+    """A walker cut by the image border is not initialised on, unless no camera ever
+    sees them whole (then after init_wait_frames frames)."""
+    model = BodyModel(HEIGHT)
+    cam = side_view()
+    Q = _walk(model, 8, x0=1.25)  # at the right border: every mask touches it
+    masks = _masks(model, cam, Q)
+    assert all(mask_box(m)[2] >= cam.size[0] - 2 for m in masks)
+    cfg = TrackerConfig(ipf=IPFConfig(M=3), refine_M=0, init_wait_frames=5)
+    tracker = SequenceTracker([cam], HEIGHT, cfg, np.random.default_rng(0))
+    out = [tracker.step([m]) for m in masks]
+    assert out[:5] == [None] * 5
+    assert out[5] is not None and out[5].initialised
+    assert all(e is not None and not e.initialised for e in out[6:])
