@@ -141,7 +141,10 @@ class Daemon:
         tracker = dict(self.config.workers.tracker)
         tracker_config(tracker)  # refuse a bad [workers.tracker] here, not in a worker
         ctx = WorkerContext(
-            cameras=self.runtime.cameras, height_m=self.config.person.height_m, tracker=tracker
+            cameras=self.runtime.cameras,
+            height_m=self.config.person.height_m,
+            tracker=tracker,
+            log_level=logging.getLogger().getEffectiveLevel(),
         )
         wc = self.config.workers
         self.pool = WorkerPool(

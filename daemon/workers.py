@@ -72,6 +72,7 @@ class WorkerContext:
     height_m: float
     tracker: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
+    log_level: int = logging.INFO  # the daemon's; a spawned worker starts without logging
 
 
 @dataclass
@@ -147,6 +148,7 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     from gaitwatch.tracker.joints import JOINTS
     from gaitwatch.tracker.pipeline import SequenceTracker
 
+    started = time.monotonic()
     rng = np.random.default_rng([ctx.seed, episode.id])
     tracker = SequenceTracker(ctx.cameras, ctx.height_m, tracker_config(ctx.tracker), rng=rng)
     T = episode.frames
@@ -171,6 +173,13 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     if quality is None or not np.isfinite(quality):
         quality = float(np.clip(np.mean(overlaps) * tracked / T, 0.0, 1.0))
         gait["quality"] = quality
+    took = time.monotonic() - started
+    lasted = T / episode.fps
+    # the worker keeps up with the day's walking only while this ratio stays below 1
+    logger.info(
+        "episode %s: %d frames (%.1f s) measured in %.1f s, %.2f x real time",
+        episode.id, T, lasted, took, took / lasted if lasted > 0 else float("nan"),
+    )  # fmt: skip
     return {
         "gait": gait,
         "steps": [step_row(_row(s)) for s in analysis.steps],
@@ -224,6 +233,9 @@ def _worker_main(conn: Connection, ctx: WorkerContext, episode_fn: EpisodeFn) ->
     # SIGINT/SIGTERM go to the whole process group; the main process decides when workers stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    logging.basicConfig(
+        level=ctx.log_level, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+    )
     conn.send(("ready", None, None))
     while True:
         try:
