@@ -129,8 +129,8 @@ def test_walk_is_tracked_with_bounded_error(tracked: Tracked) -> None:
 
 @pytest.mark.xfail(
     reason="with M = 27 the first frame's grid search can lock onto swapped legs or a wrong "
-    "heading on the tracker's own rendering, and the knees lag their swing: about 0.1 m "
-    "(open work of the tracker issue)",
+    "heading on the tracker's own rendering, and the knees lag their swing: 0.16 m with "
+    "the paper's 10-degree interval (open work of the tracker issue)",
     strict=True,
 )
 def test_walk_rendered_from_the_model_is_tracked_within_5cm(tracked: Tracked) -> None:
