@@ -209,8 +209,14 @@ def _set_bits(row, x0, x1):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True)
 def _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h):  # type: ignore[no-untyped-def]
-    """Draw particle n's capsules, clipped to the ROI, into buf (roi_h, words)."""
+    """Draw particle n's capsules, clipped to the ROI, into buf (roi_h, words).
+
+    Returns the first and last buffer rows drawn (first > last when none), so
+    the caller counts only those (the model covers about half the ROI's rows).
+    """
     C = a.shape[1]
+    first = roi_h
+    last = -1
     for c in range(C):
         ax = a[n, c, 0]
         ay = a[n, c, 1]
@@ -233,6 +239,9 @@ def _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h):  # type:
         yhi = int(np.floor(min(max(ay + ar, by + br), roi_y0 + roi_h)))
         ylo = max(ylo, roi_y0)
         yhi = min(yhi, roi_y0 + roi_h - 1)
+        if ylo <= yhi:
+            first = min(first, ylo - roi_y0)
+            last = max(last, yhi - roi_y0)
         for y in range(ylo, yhi + 1):
             lo, hi = _row_span(float(y), ax, ay, ar, bx, by, br, tang)
             if lo > hi:
@@ -241,6 +250,7 @@ def _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h):  # type:
             x1 = min(int(np.floor(min(hi, roi_x0 + roi_w))), roi_x0 + roi_w - 1)
             if x0 <= x1:
                 _set_bits(buf[y - roi_y0], x0 - roi_x0, x1 - roi_x0)
+    return first, last
 
 
 @nb.njit(cache=True, parallel=True)
@@ -251,10 +261,10 @@ def _overlap_counts(a, b, ra, rb, sil, roi_x0, roi_y0, roi_w):  # type: ignore[n
     nm = np.zeros(N, np.int64)
     for n in nb.prange(N):
         buf = np.zeros((roi_h, words), np.uint64)
-        _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h)
+        first, last = _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h)
         common = 0
         model = 0
-        for y in range(roi_h):
+        for y in range(first, last + 1):
             for w in range(words):
                 m = buf[y, w]
                 if m:
