@@ -314,6 +314,10 @@ class BodyModel:
     _cap_b: NDArray[np.intp] = field(init=False, repr=False)
     _r_a: NDArray[np.float64] = field(init=False, repr=False)
     _r_b: NDArray[np.float64] = field(init=False, repr=False)
+    # the last configurations `ground` returned and their points (see `capsules`)
+    _grounded: tuple[NDArray[np.float64], NDArray[np.float64]] | None = field(
+        init=False, repr=False, compare=False, default=None
+    )
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.height_m <= 2.5:
@@ -360,7 +364,13 @@ class BodyModel:
         P = self.extended_points(Q)
         feet = [POINT_INDEX[k] for k in ("l_heel", "r_heel", "l_toe", "r_toe")]
         low = P[:, feet, 2].min(axis=1)
+        z0 = Q[:, 2].copy()
         Q[:, 2] = np.clip(Q[:, 2] - low, self.lower[2], self.upper[2])
+        # root_z only translates the body: the grounded points are these, raised.
+        # `capsules` reuses them when it is next asked for exactly these Q (the
+        # IPF grounds its particles and then weighs them: one kinematics pass, not two)
+        P[:, :, 2] += (Q[:, 2] - z0)[:, None]
+        self._grounded = (Q.copy(), P)
         return Q
 
     def extended_points(self, Q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -467,7 +477,11 @@ class BodyModel:
         rA, rB : (C,) ndarray
             Their radii in metres at A and at B.
         """
-        P = self.extended_points(Q)
+        memo = self._grounded
+        if memo is not None and memo[0].shape == np.shape(Q) and np.array_equal(memo[0], Q):
+            P = memo[1]
+        else:
+            P = self.extended_points(Q)
         return P[:, self._cap_a], P[:, self._cap_b], self._r_a, self._r_b
 
     def dof_table(self) -> list[dict[str, object]]:

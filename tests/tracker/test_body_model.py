@@ -374,3 +374,22 @@ def test_grounded_flesh_stays_above_the_floor() -> None:
     lowest = np.minimum(A[..., 2] - rA, B[..., 2] - rB).min(axis=1)  # (N,) lowest flesh
     # a sole may press 5 mm into the floor, not a shoe's height
     assert np.all(lowest > -0.005), lowest.min()
+
+
+def test_capsules_of_grounded_configurations_reuse_their_kinematics_exactly() -> None:
+    """`ground` keeps its (raised) points for `capsules`: the same numbers as a fresh pass."""
+    rng = np.random.default_rng(91)
+    model = BodyModel(1.72)
+    Q = np.repeat(model.neutral()[None, :], 50, axis=0)
+    Q[:, 11:23] += rng.uniform(-20.0, 20.0, (50, 12))
+    Q[:, 2] = rng.uniform(0.5, 1.2, 50)  # some float, some sink, some hit the root_z range
+    G = model.ground(model.clamp(Q))
+    A, B, rA, rB = model.capsules(G)  # from the kept points
+    fresh = model.extended_points(G)
+    np.testing.assert_allclose(A, fresh[:, model._cap_a], atol=1e-12)
+    np.testing.assert_allclose(B, fresh[:, model._cap_b], atol=1e-12)
+    # a different array of the same shape is not mistaken for the grounded one
+    G2 = G.copy()
+    G2[:, 0] += 1.0
+    A2, _, _, _ = model.capsules(G2)
+    np.testing.assert_allclose(A2, A + [1.0, 0.0, 0.0], atol=1e-12)
