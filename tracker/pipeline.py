@@ -76,7 +76,7 @@ class TrackerConfig:
     # coarse grid (`ipf.leg_search`), so a leg stuck on the wrong image leg can jump.
     leg_search: bool = True
     # Frames the initial search waits for a camera to see the person whole.
-    init_wait_frames: int = 10
+    init_wait_frames: int = 3
 
 
 @dataclass(frozen=True)
