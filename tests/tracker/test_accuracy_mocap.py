@@ -7,8 +7,8 @@ video, tracked by the IPF and compared with the trial's joint centres.
 
 The bounds are regression guards set from measurements (see the closing
 note of the tracker issue for the numbers), with room for the run-to-run
-spread of a particle filter (three seeds: side view 0.057-0.062 m on the
-Rajagopal trial, 0.049-0.067 m on gaitkit's, 0.075-0.099 m on Gait2354's;
+spread of a particle filter (three seeds: side view 0.053-0.059 m on the
+Rajagopal trial, 0.051-0.063 m on gaitkit's, 0.077-0.082 m on Gait2354's;
 two views 0.042-0.049 m); the targets are 0.07 m for one side view and
 0.05 m for two views.
 """
