@@ -67,6 +67,13 @@ class Camera:
         """Optical centre in world coordinates, C = -R' t."""
         return -self.R.T @ self.tvec
 
+    @property
+    def dist5(self) -> NDArray[np.float64]:
+        """The distortion as OpenCV's five (k1, k2, p1, p2, k3), zeros where not given."""
+        d = np.zeros(5)
+        d[: min(5, self.dist.size)] = self.dist[:5]
+        return d
+
     def to_camera(self, X: NDArray[np.floating[Any]]) -> NDArray[np.float64]:
         """World points (..., 3) to camera coordinates (..., 3): Xc = R X + t."""
         return np.asarray(X, np.float64) @ self.R.T + self.tvec
@@ -81,9 +88,7 @@ class Camera:
         with np.errstate(divide="ignore", invalid="ignore"):
             x = Xc[..., 0] / z
             y = Xc[..., 1] / z
-        d = np.zeros(5)
-        d[: min(5, self.dist.size)] = self.dist[:5]
-        k1, k2, p1, p2, k3 = d
+        k1, k2, p1, p2, k3 = self.dist5
         r2 = x * x + y * y
         radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
         xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)

@@ -439,6 +439,13 @@ def _rigid_fit(src: Array, dst: Array) -> tuple[Array, Array]:
     return R, t
 
 
+def _rightward(pts: Mapping[str, Array]) -> Array:
+    """Unit floor direction (T, 3) from the left to the right hip: the subject's right."""
+    lateral = pts["r_hip"] - pts["l_hip"]
+    lateral[..., 2] = 0.0
+    return lateral / np.linalg.norm(lateral, axis=-1, keepdims=True)
+
+
 def _load_trc_trial(
     p: Path, *, static: str | Path | None, unit_m: float | None, up: str | None
 ) -> MocapTrial:
@@ -475,9 +482,7 @@ def _load_trc_trial(
         pts["r_hip"], pts["l_hip"] = harrington_hip_centres(m["r_asis"], m["l_asis"], sacral)
         notes.append("hips: Harrington et al. 2007 regression from ASIS and sacral markers")
     pts.setdefault("sacrum", 0.5 * (pts["l_hip"] + pts["r_hip"]))
-    lateral_r = pts["r_hip"] - pts["l_hip"]  # towards the subject's right
-    lateral_r[..., 2] = 0.0
-    lateral_r /= np.linalg.norm(lateral_r, axis=-1, keepdims=True)
+    lateral_r = _rightward(pts)
     # 3. Knees and ankles.
     static_markers: dict[str, Array] | None = None
     for side, sgn in (("r", 1.0), ("l", -1.0)):
@@ -788,9 +793,7 @@ def _gaitkit_surface_to_centres(pts: dict[str, Array]) -> list[str]:
     example: 0.36 m) are trochanters and move by `TROCHANTER_HALF_OFFSET_M`.
     Returns the notes saying what moved.
     """
-    lateral_r = pts["r_hip"] - pts["l_hip"]  # towards the subject's right
-    lateral_r[..., 2] = 0.0
-    lateral_r = lateral_r / np.linalg.norm(lateral_r, axis=-1, keepdims=True)
+    lateral_r = _rightward(pts)
     moves = {"knee": KNEE_HALF_WIDTH_M, "ankle": ANKLE_HALF_WIDTH_M}
     hip_width = float(np.nanmedian(np.linalg.norm(pts["r_hip"] - pts["l_hip"], axis=-1)))
     if hip_width > MAX_HIP_CENTRE_WIDTH_M:

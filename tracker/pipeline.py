@@ -146,6 +146,13 @@ def lateral_shift(
     return s, unseen
 
 
+def touches_border(box: tuple[int, int, int, int], size: tuple[int, int]) -> bool:
+    """Whether a silhouette's (x0, y0, x1, y1) box reaches the image border: the person is cut."""
+    x0, y0, x1, y1 = box
+    w, h = size
+    return x0 <= 1 or y0 <= 1 or x1 >= w - 2 or y1 >= h - 2
+
+
 def apparent_height_depth(
     camera: Camera, mask: NDArray[np.bool_], at: NDArray[np.float64], height_m: float
 ) -> float | None:
@@ -159,12 +166,9 @@ def apparent_height_depth(
     None when the silhouette touches the image border (the person is cut).
     """
     box = mask_box(mask)
-    if box is None:
+    if box is None or touches_border(box, camera.size):
         return None
-    x0, y0, x1, y1 = box
-    w, h = camera.size
-    if x0 <= 1 or y0 <= 1 or x1 >= w - 2 or y1 >= h - 2:
-        return None
+    _, y0, _, y1 = box
     foot = np.array([at[0], at[1], 0.0])
     uv = camera.project(np.array([foot, foot + [0.0, 0.0, height_m]]))
     h_model = float(uv[0, 1] - uv[1, 1])
@@ -307,8 +311,7 @@ class SequenceTracker:
         """
         for mask, cam in zip(masks, self.cameras, strict=True):
             box = mask_box(mask)
-            w, h = cam.size
-            if box is not None and box[0] > 1 and box[1] > 1 and box[2] < w - 2 and box[3] < h - 2:
+            if box is not None and not touches_border(box, cam.size):
                 return True
         self._waited += 1
         return self._waited > self.config.init_wait_frames

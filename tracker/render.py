@@ -54,12 +54,10 @@ def project_capsules(
     camera) gets NaN centres and is skipped by the rasteriser: it would
     project to 1e20 pixels.
     """
-    d = np.zeros(5)
-    d[: min(5, cam.dist.size)] = cam.dist[:5]
     A = np.ascontiguousarray(A, dtype=np.float64)
     B = np.ascontiguousarray(B, dtype=np.float64)
     K = cam.K
-    args = (cam.R, cam.tvec, K[0, 0], K[1, 1], K[0, 2], K[1, 2], d, NEAR_M)
+    args = (cam.R, cam.tvec, K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam.dist5, NEAR_M)
     a, ra = _project_points(A, np.asarray(rA, dtype=np.float64), *args)
     b, rb = _project_points(B, np.asarray(rB, dtype=np.float64), *args)
     near = np.isnan(a[..., 0]) | np.isnan(b[..., 0])
