@@ -174,19 +174,39 @@ def select_distinct(
     """The M heaviest distinct configurations of (N, 31), heaviest first.
 
     Two particles are the same configuration when every DOF agrees to 1e-9.
-    With fewer than M distinct particles, the heaviest are repeated (the noise
-    on R makes the copies differ after prediction).
+    Equal weights keep the particles' order. With fewer than M distinct
+    particles, the heaviest are repeated (the noise on R makes the copies
+    differ after prediction).
+
+    Only the heaviest few times M candidates are sorted and compared (a
+    partial selection, widened when they hold too many duplicates): sorting
+    all 8800 particles of a frame twice cost a seventh of the frame.
     """
-    order = np.argsort(-W, kind="stable")
-    Qs, Ws = Q[order], W[order]
-    # one key per row: the bytes of the rounded configuration (exact, and much
-    # faster than np.unique over rows)
-    keys = np.ascontiguousarray(np.round(Qs, 9) + 0.0).view(np.dtype((np.void, Qs.shape[1] * 8)))
-    _, first = np.unique(keys.ravel(), return_index=True)
+    N = W.shape[0]
+    k = min(N, 4 * M)
+    while True:
+        if k < N:
+            # every particle at least as heavy as the k-th heaviest: ties at the
+            # threshold stay in, so the result is that of a full stable sort
+            kth = np.partition(W, N - k)[N - k]
+            cand = np.flatnonzero(W >= kth)
+        else:
+            cand = np.arange(N)
+        cand = cand[np.argsort(-W[cand], kind="stable")]
+        Qs = Q[cand]
+        # one key per row: the bytes of the rounded configuration (exact, and much
+        # faster than np.unique over rows)
+        keys = np.ascontiguousarray(np.round(Qs, 9) + 0.0).view(
+            np.dtype((np.void, Qs.shape[1] * 8))
+        )
+        _, first = np.unique(keys.ravel(), return_index=True)
+        if first.size >= M or cand.size == N:
+            break
+        k = min(N, 4 * k)
     keep = np.sort(first)[:M]
     if keep.size < M:
         keep = np.resize(keep, M)
-    return Qs[keep], Ws[keep]
+    return Qs[keep], W[cand][keep]
 
 
 class IntervalParticleFilter:

@@ -141,41 +141,54 @@ def _hull_tangents(ax, ay, ar, bx, by, br):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, inline="always")
-def _edge_x(y, x0, y0, x1, y1, lo, hi):  # type: ignore[no-untyped-def]
-    """Extend [lo, hi] with where the edge (x0,y0)-(x1,y1) crosses row y."""
-    if (y0 <= y <= y1) or (y1 <= y <= y0):
-        if y1 == y0:
-            lo = min(lo, x0, x1)
-            hi = max(hi, x0, x1)
-        else:
-            x = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+def _edge(x0, y0, x1, y1):  # type: ignore[no-untyped-def]
+    """A tangent edge as (ylo, yhi, x at ylo, dx/dy, horizontal); a row cuts it at one x."""
+    if y0 > y1:
+        x0, y0, x1, y1 = x1, y1, x0, y0
+    if y1 == y0:
+        return y0, y1, min(x0, x1), max(x0, x1), True
+    return y0, y1, x0, (x1 - x0) / (y1 - y0), False
+
+
+@nb.njit(cache=True, inline="always")
+def _edge_x(y, e, lo, hi):  # type: ignore[no-untyped-def]
+    """Extend [lo, hi] with where the edge ``e`` (from `_edge`) crosses row y."""
+    ylo, yhi, x, slope, flat = e
+    if ylo <= y <= yhi:
+        if flat:
             lo = min(lo, x)
-            hi = max(hi, x)
+            hi = max(hi, slope)  # a flat edge keeps its two ends' x in (x, slope)
+        else:
+            xe = x + (y - ylo) * slope
+            lo = min(lo, xe)
+            hi = max(hi, xe)
     return lo, hi
 
 
 @nb.njit(cache=True, inline="always")
-def _row_span(y, ax, ay, ar, bx, by, br, tang):  # type: ignore[no-untyped-def]
-    """Interval [lo, hi] of row y inside the hull of two discs (lo > hi when empty)."""
+def _row_span(y, ax, ay, ar, bx, by, br, ok, e1, e2):  # type: ignore[no-untyped-def]
+    """Interval [lo, hi] of row y inside the hull of two discs (lo > hi when empty).
+
+    The row's interval is convex, and its ends lie on the hull's boundary: an
+    arc of a disc (a disc's own span ends there) or one of the two outer
+    tangent edges ``e1, e2``. The quad's other two edges are chords of the
+    discs, inside their spans, so they are not tested.
+    """
     lo = np.inf
     hi = -np.inf
     dy = y - ay
     if abs(dy) <= ar:
         h = np.sqrt(ar * ar - dy * dy)
-        lo = min(lo, ax - h)
-        hi = max(hi, ax + h)
+        lo = ax - h
+        hi = ax + h
     dy = y - by
     if abs(dy) <= br:
         h = np.sqrt(br * br - dy * dy)
         lo = min(lo, bx - h)
         hi = max(hi, bx + h)
-    ok, p1x, p1y, p2x, p2y, q1x, q1y, q2x, q2y = tang
     if ok:
-        # the quad's four edges: p1-q1, q1-q2, q2-p2, p2-p1
-        lo, hi = _edge_x(y, p1x, p1y, q1x, q1y, lo, hi)
-        lo, hi = _edge_x(y, q1x, q1y, q2x, q2y, lo, hi)
-        lo, hi = _edge_x(y, q2x, q2y, p2x, p2y, lo, hi)
-        lo, hi = _edge_x(y, p2x, p2y, p1x, p1y, lo, hi)
+        lo, hi = _edge_x(y, e1, lo, hi)
+        lo, hi = _edge_x(y, e2, lo, hi)
     return lo, hi
 
 
@@ -231,7 +244,9 @@ def _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h):  # type:
             and br > 0
         ):
             continue
-        tang = _hull_tangents(ax, ay, ar, bx, by, br)
+        ok, p1x, p1y, p2x, p2y, q1x, q1y, q2x, q2y = _hull_tangents(ax, ay, ar, bx, by, br)
+        e1 = _edge(p1x, p1y, q1x, q1y)
+        e2 = _edge(p2x, p2y, q2x, q2y)
         # clip in floating point first: a float beyond int64 has no integer value
         ylo = int(np.ceil(max(min(ay - ar, by - br), roi_y0 - 1.0)))
         yhi = int(np.floor(min(max(ay + ar, by + br), roi_y0 + roi_h)))
@@ -241,7 +256,7 @@ def _draw_particle(a, b, ra, rb, n, buf, roi_x0, roi_y0, roi_w, roi_h):  # type:
             first = min(first, ylo - roi_y0)
             last = max(last, yhi - roi_y0)
         for y in range(ylo, yhi + 1):
-            lo, hi = _row_span(float(y), ax, ay, ar, bx, by, br, tang)
+            lo, hi = _row_span(float(y), ax, ay, ar, bx, by, br, ok, e1, e2)
             if lo > hi:
                 continue
             x0 = max(int(np.ceil(max(lo, roi_x0 - 1.0))), roi_x0)

@@ -139,6 +139,27 @@ def test_select_distinct_heaviest_in_order_with_duplicates() -> None:
     assert len({tuple(np.round(r, 6)) for r in S}) == 12
 
 
+def test_select_distinct_widens_past_duplicated_heaviest_and_keeps_tie_order() -> None:
+    # the 400 heaviest are copies of 3 configurations (the partial selection must
+    # widen), and weights come in ties (equal weights keep the particles' order)
+    rng = np.random.default_rng(54)
+    base = rng.normal(0, 10, (3, N_DOF))
+    heavy = base[rng.integers(0, 3, 400)]
+    light = rng.normal(0, 10, (600, N_DOF))
+    Q = np.concatenate([light[:300], heavy, light[300:]])
+    W = np.concatenate(
+        [
+            rng.integers(0, 5, 300) / 10,
+            0.9 + rng.integers(0, 3, 400) / 100,
+            rng.integers(0, 5, 300) / 10,
+        ]
+    )
+    S, Ws = select_distinct(Q, W, 20)
+    exp = _expected_distinct(Q, W, 20)
+    np.testing.assert_array_equal(S, Q[exp])
+    np.testing.assert_array_equal(Ws, W[exp])
+
+
 def test_select_distinct_fewer_than_M_repeats_the_heaviest() -> None:
     rng = np.random.default_rng(52)
     base = rng.normal(0, 10, (3, N_DOF))
