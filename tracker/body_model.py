@@ -76,6 +76,8 @@ from numpy.typing import NDArray
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS
 from gaitwatch.tracker.kinematics import POINT_INDEX, forward_kinematics, lengths_vector
 
+Radii = NDArray[np.float64]
+
 DOF_NAMES: tuple[str, ...] = (
     "root_x",
     "root_y",
@@ -477,12 +479,31 @@ class BodyModel:
         rA, rB : (C,) ndarray
             Their radii in metres at A and at B.
         """
+        P, ia, ib, rA, rB = self.capsule_points(Q)
+        return P[:, ia], P[:, ib], rA, rB
+
+    def capsule_points(
+        self, Q: NDArray[np.float64]
+    ) -> tuple[
+        NDArray[np.float64],
+        NDArray[np.intp],
+        NDArray[np.intp],
+        NDArray[np.float64],
+        NDArray[np.float64],
+    ]:
+        """The same segments as points and indices: P (N, 29, 3), ia, ib (C,), rA, rB (C,).
+
+        Segment c runs from ``P[:, ia[c]]`` to ``P[:, ib[c]]``. The renderer
+        projects the 29 points once and gathers the ends itself
+        (`render.project_capsule_points`), instead of copying 34 ends per
+        particle here.
+        """
         memo = self._grounded
         if memo is not None and memo[0].shape == np.shape(Q) and np.array_equal(memo[0], Q):
             P = memo[1]
         else:
             P = self.extended_points(Q)
-        return P[:, self._cap_a], P[:, self._cap_b], self._r_a, self._r_b
+        return P, self._cap_a, self._cap_b, self._r_a, self._r_b
 
     def dof_table(self) -> list[dict[str, object]]:
         """Each DOF with its index, name, range and chain, for documentation and the CLI."""

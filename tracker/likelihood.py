@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.render import PackedSilhouette, overlap_counts, project_capsules
+from gaitwatch.tracker.render import PackedSilhouette, overlap_counts, project_capsule_points
 
 
 def paper_weight(
@@ -109,10 +109,10 @@ class FrameObservation:
         self, model: BodyModel, Q: NDArray[np.float64]
     ) -> list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]:
         """(Nc, Ns, Nm) per camera for configurations (N, 31)."""
-        A, B, rA, rB = model.capsules(Q)
+        P, ia, ib, rA, rB = model.capsule_points(Q)
         out = []
         for v in self.views:
-            a, b, ra, rb = project_capsules(v.camera, A, B, rA, rB)
+            a, b, ra, rb = project_capsule_points(v.camera, P, ia, ib, rA, rB)
             out.append(overlap_counts(v.silhouette, a, b, ra, rb))
         return out
 

@@ -66,6 +66,54 @@ def project_capsules(
     return a, b, ra, rb
 
 
+def project_capsule_points(
+    cam: Camera,
+    P: NDArray[np.float64],
+    ia: NDArray[np.intp],
+    ib: NDArray[np.intp],
+    rA: NDArray[np.float64],
+    rB: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """`project_capsules` of segments given as points P (N, K, 3) and end indices (C,).
+
+    Each point is projected once (29 per particle rather than 34 segment
+    ends), and no (N, C, 3) copy of the ends is made; the result is
+    `project_capsules`' exactly, NaN radii included.
+    """
+    K = cam.K
+    return _project_ends(
+        np.ascontiguousarray(P, dtype=np.float64),
+        np.asarray(ia, dtype=np.intp),
+        np.asarray(ib, dtype=np.intp),
+        np.asarray(rA, dtype=np.float64),
+        np.asarray(rB, dtype=np.float64),
+        cam.R,
+        cam.tvec,
+        K[0, 0],
+        K[1, 1],
+        K[0, 2],
+        K[1, 2],
+        cam.dist5,
+        NEAR_M,
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def _project_one(x0, y0, z0, R, t, fx, fy, cx, cy, d):  # type: ignore[no-untyped-def]
+    """Pixel (u, v) and camera depth of one world point (OpenCV's model)."""
+    xc = R[0, 0] * x0 + R[0, 1] * y0 + R[0, 2] * z0 + t[0]
+    yc = R[1, 0] * x0 + R[1, 1] * y0 + R[1, 2] * z0 + t[1]
+    zc = R[2, 0] * x0 + R[2, 1] * y0 + R[2, 2] * z0 + t[2]
+    x = xc / zc
+    y = yc / zc
+    k1, k2, p1, p2, k3 = d[0], d[1], d[2], d[3], d[4]
+    r2 = x * x + y * y
+    radial = 1.0 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
+    xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+    yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+    return fx * xd + cx, fy * yd + cy, zc
+
+
 @nb.njit(cache=True, parallel=True)
 def _project_points(X, r, R, t, fx, fy, cx, cy, d, near):  # type: ignore[no-untyped-def]
     """Pixels (N, C, 2) and pixel radii (N, C) of points X (N, C, 3) with radii r (C,)."""
@@ -73,28 +121,51 @@ def _project_points(X, r, R, t, fx, fy, cx, cy, d, near):  # type: ignore[no-unt
     uv = np.empty((N, C, 2))
     rad = np.empty((N, C))
     f = 0.5 * (fx + fy)
-    k1, k2, p1, p2, k3 = d[0], d[1], d[2], d[3], d[4]
     for n in nb.prange(N):
         for c in range(C):
-            x0, y0, z0 = X[n, c, 0], X[n, c, 1], X[n, c, 2]
-            xc = R[0, 0] * x0 + R[0, 1] * y0 + R[0, 2] * z0 + t[0]
-            yc = R[1, 0] * x0 + R[1, 1] * y0 + R[1, 2] * z0 + t[1]
-            zc = R[2, 0] * x0 + R[2, 1] * y0 + R[2, 2] * z0 + t[2]
+            u, v, zc = _project_one(X[n, c, 0], X[n, c, 1], X[n, c, 2], R, t, fx, fy, cx, cy, d)
             if not zc >= near:
                 uv[n, c, 0] = np.nan
                 uv[n, c, 1] = np.nan
                 rad[n, c] = np.nan
                 continue
-            x = xc / zc
-            y = yc / zc
-            r2 = x * x + y * y
-            radial = 1.0 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
-            xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-            yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-            uv[n, c, 0] = fx * xd + cx
-            uv[n, c, 1] = fy * yd + cy
+            uv[n, c, 0] = u
+            uv[n, c, 1] = v
             rad[n, c] = f * r[c] / zc
     return uv, rad
+
+
+@nb.njit(cache=True, parallel=True)
+def _project_ends(P, ia, ib, rA, rB, R, t, fx, fy, cx, cy, d, near):  # type: ignore[no-untyped-def]
+    """Segment ends (N, C, 2) and pixel radii (N, C) of points P (N, K, 3), each projected once.
+
+    A segment with an end nearer than ``near`` gets NaN ends (skipped when drawn).
+    """
+    N, K, C = P.shape[0], P.shape[1], ia.shape[0]
+    a = np.empty((N, C, 2))
+    b = np.empty((N, C, 2))
+    ra = np.empty((N, C))
+    rb = np.empty((N, C))
+    f = 0.5 * (fx + fy)
+    for n in nb.prange(N):
+        uv = np.empty((K, 2))
+        z = np.empty(K)
+        for k in range(K):
+            uv[k, 0], uv[k, 1], z[k] = _project_one(
+                P[n, k, 0], P[n, k, 1], P[n, k, 2], R, t, fx, fy, cx, cy, d
+            )
+        for c in range(C):
+            i, j = ia[c], ib[c]
+            ra[n, c] = f * rA[c] / z[i] if z[i] >= near else np.nan
+            rb[n, c] = f * rB[c] / z[j] if z[j] >= near else np.nan
+            if z[i] >= near and z[j] >= near:
+                a[n, c, 0] = uv[i, 0]
+                a[n, c, 1] = uv[i, 1]
+                b[n, c, 0] = uv[j, 0]
+                b[n, c, 1] = uv[j, 1]
+            else:
+                a[n, c, 0] = a[n, c, 1] = b[n, c, 0] = b[n, c, 1] = np.nan
+    return a, b, ra, rb
 
 
 #: Segments nearer than this to a camera (metres along its axis) are not drawn.

@@ -9,6 +9,7 @@ from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.render import (
     PackedSilhouette,
     overlap_counts,
+    project_capsule_points,
     project_capsules,
     reference_mask,
     render_mask,
@@ -245,3 +246,22 @@ def test_compiled_projection_matches_the_camera_model() -> None:
     f = 0.5 * (cam.K[0, 0] + cam.K[1, 1])
     np.testing.assert_allclose(ra, f * rA / cam.depth(A), rtol=1e-12)
     np.testing.assert_allclose(rb, f * rB / cam.depth(B), rtol=1e-12)
+
+
+def test_projecting_points_once_gives_the_capsules_projection_exactly() -> None:
+    """project_capsule_points (29 points, ends gathered) equals project_capsules of the ends,
+    bit for bit, a particle at the lens included."""
+    rng = np.random.default_rng(78)
+    model = BodyModel(1.72)
+    cam = side_view()
+    Q = np.repeat(model.neutral()[None, :], 40, axis=0)
+    Q[:, :2] += rng.normal(0.0, 0.5, (40, 2))
+    Q[:, 3] = rng.uniform(-180.0, 180.0, 40)
+    Q[0, :3] = cam.center + [0.0, 0.0, -0.9]  # the sacrum 9 dm under the lens: some ends near
+    P, ia, ib, rA, rB = model.capsule_points(Q)
+    A, B, _, _ = model.capsules(Q)
+    got = project_capsule_points(cam, P, ia, ib, rA, rB)
+    want = project_capsules(cam, A, B, rA, rB)
+    assert np.isnan(got[0][0]).any() and np.isfinite(got[0][1:]).all()
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
