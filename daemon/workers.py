@@ -226,6 +226,35 @@ def uniform_time(
 EpisodeFn = Callable[[Episode, WorkerContext], dict[str, Any]]
 
 
+def warm_up_tracker(ctx: WorkerContext) -> Any:
+    """Track two frames of a rendered standing figure; returns the last `FrameEstimate`.
+
+    A fresh worker process loads (or, on a fresh install, compiles) the
+    tracker's numba kernels on its first frames: half a second from the
+    cache, a minute without one. Done here, before the worker says it is
+    ready, that cost is not charged to the first episode (which took 1.2x
+    its duration instead of 0.9x) nor to its timeout.
+    """
+    from gaitwatch.tracker.body_model import BodyModel
+    from gaitwatch.tracker.pipeline import SequenceTracker
+    from gaitwatch.tracker.render import project_capsules, render_mask
+
+    cam0 = ctx.cameras[0]
+    w, h = cam0.size
+    spot = cam0.floor_point(np.array([0.5 * w, 0.8 * h]))
+    if not np.all(np.isfinite(spot)):
+        return None  # the first camera sees no floor there: nothing sensible to draw
+    model = BodyModel(ctx.height_m)
+    q = model.ground(model.neutral(float(spot[0]), float(spot[1])))
+    A, B, rA, rB = model.capsules(q)
+    masks = [render_mask(*project_capsules(cam, A, B, rA, rB), cam.size) for cam in ctx.cameras]
+    tracker = SequenceTracker(
+        ctx.cameras, ctx.height_m, tracker_config(ctx.tracker), rng=np.random.default_rng(0)
+    )
+    tracker.step(masks)
+    return tracker.step(masks)
+
+
 def _worker_main(conn: Connection, ctx: WorkerContext, episode_fn: EpisodeFn) -> None:
     """The worker process: one episode at a time until told to stop (None) or the pipe closes."""
     import signal
@@ -236,6 +265,14 @@ def _worker_main(conn: Connection, ctx: WorkerContext, episode_fn: EpisodeFn) ->
     logging.basicConfig(
         level=ctx.log_level, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
     )
+    if episode_fn is measure_episode:
+        try:
+            started = time.monotonic()
+            warm_up_tracker(ctx)
+            took = time.monotonic() - started
+            logging.getLogger(__name__).info("tracker warmed up in %.1f s", took)
+        except Exception:  # a warm-up problem must not keep the worker from its episodes
+            logging.getLogger(__name__).exception("tracker warm-up failed")
     conn.send(("ready", None, None))
     while True:
         try:

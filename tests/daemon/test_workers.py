@@ -19,6 +19,7 @@ from gaitwatch.daemon.workers import (
     step_row,
     stride_row,
     uniform_time,
+    warm_up_tracker,
 )
 from gaitwatch.tracker.scene_setups import side_view
 
@@ -180,3 +181,16 @@ def test_tracker_config_starts_from_the_tracker_defaults() -> None:
     assert tuned.refine_M == 0 and not tuned.leg_search
     with pytest.raises(ValueError, match="unknown key"):
         tracker_config({"particles": 100})
+
+
+def test_warm_up_tracks_a_rendered_figure_where_the_camera_sees_the_floor() -> None:
+    cam = side_view()
+    w, h = cam.size
+    spot = cam.floor_point(np.array([0.5 * w, 0.8 * h]))
+    est = warm_up_tracker(WorkerContext(cameras=[cam], height_m=1.7))
+    assert est is not None and not est.initialised  # the second frame was tracked, not searched
+    assert np.hypot(*(est.points["sacrum"][:2] - spot[:2])) < 0.15
+    assert est.overlap > 0.6
+    # a camera 1.5 m up looking straight at the ceiling sees no floor: nothing is drawn
+    up = type(cam)(cam.name, cam.size, cam.K, cam.dist, np.zeros(3), np.array([0.0, 0.0, -1.5]))
+    assert warm_up_tracker(WorkerContext(cameras=[up], height_m=1.7)) is None
