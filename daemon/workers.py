@@ -44,6 +44,7 @@ TRACKER_KEYS = (
     "init_noise_scale",
     "refine_M",
     "leg_search",
+    "ankle_search",
 )
 IPF_KEYS = ("M", "interval_deg", "grid_points", "noise_per", "grounded")
 

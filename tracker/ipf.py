@@ -341,6 +341,27 @@ def leg_search(
     return model.ground(model.clamp(np.concatenate(out)))
 
 
+def ankle_search(
+    model: BodyModel,
+    q: NDArray[np.float64],
+    ankle_deg: tuple[float, ...] = (-30.0, -20.0, -10.0, 0.0, 10.0, 20.0),
+) -> NDArray[np.float64]:
+    """Configurations that are ``q`` but for one ankle's flexion, set to each value of a grid.
+
+    The ankle is not an 'interesting' DOF: only white noise moves it, a few
+    degrees a frame, while it plantarflexes some 20 degrees in the 0.1 s
+    before toe-off and flattens the foot as fast after heel strike. A model
+    foot that lags there lifts its toe early. Returns (2 * len(ankle_deg), 31),
+    clamped and grounded.
+    """
+    out = []
+    for side in ("l", "r"):
+        Q = np.repeat(np.asarray(q, dtype=np.float64)[None, :], len(ankle_deg), axis=0)
+        Q[:, DOF_INDEX[f"{side}_ankle_flexion"]] = ankle_deg
+        out.append(Q)
+    return model.ground(model.clamp(np.concatenate(out)))
+
+
 def _damped(
     noise: NDArray[np.float64], axis: NDArray[np.float64] | None, factor: float
 ) -> NDArray[np.float64]:

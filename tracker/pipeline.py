@@ -29,7 +29,13 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.ipf import IntervalParticleFilter, IPFConfig, initial_grid, leg_search
+from gaitwatch.tracker.ipf import (
+    IntervalParticleFilter,
+    IPFConfig,
+    ankle_search,
+    initial_grid,
+    leg_search,
+)
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.likelihood import FrameObservation, mask_box
 
@@ -42,7 +48,8 @@ class TrackerConfig:
     leg search, damped depth noise, heading pull) each lowered the lower-body
     error on mocap scenes rendered side-on, three trials x three seeds:
     0.087 m without them, 0.067 m with all four (two views: 0.051 -> 0.045 m);
-    they add 2235 likelihoods to the 6561 of a frame.
+    they add 2235 likelihoods to the 6561 of a frame. The ankle search (12
+    more) leaves the joint error as it was and fixes the toe-off timing.
     """
 
     # The paper's grid (10 degrees, so +-5 per frame) cannot follow a knee that
@@ -75,6 +82,11 @@ class TrackerConfig:
     # Each frame, also weigh the estimate with either leg set to each pose of a
     # coarse grid (`ipf.leg_search`), so a leg stuck on the wrong image leg can jump.
     leg_search: bool = True
+    # Likewise either ankle's flexion set to each value of a grid (`ipf.ankle_search`):
+    # white noise alone lagged the push-off, so toe-offs came 21 ms early on
+    # average on 20 tracked mocap scenes and double support read 5.0 points
+    # short; with it, toe-offs are +0.5 ms and double support -2.9 points.
+    ankle_search: bool = True
     # Frames the initial search waits for a camera to see the person whole.
     init_wait_frames: int = 3
 
@@ -352,6 +364,9 @@ class SequenceTracker:
             self.ipf.update(Q, self._weigh(obs, Q))
             if self.config.leg_search:
                 Q = leg_search(self.model, self.ipf.estimate)
+                self.ipf.update(Q, self._weigh(obs, Q), merge=True)
+            if self.config.ankle_search:
+                Q = ankle_search(self.model, self.ipf.estimate)
                 self.ipf.update(Q, self._weigh(obs, Q), merge=True)
             if self.config.refine_M > 0:
                 Q = self.ipf.predict(

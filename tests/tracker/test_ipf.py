@@ -14,6 +14,7 @@ from gaitwatch.tracker.ipf import (
     PAPER_INTERESTING,
     IntervalParticleFilter,
     IPFConfig,
+    ankle_search,
     initial_grid,
     leg_search,
     neighbour_offsets,
@@ -461,3 +462,26 @@ def test_leg_search_lets_a_stuck_leg_jump_back() -> None:
     best = Q[int(np.argmax(W))]
     assert W.max() > obs.weights(model, stuck[None, :])[0]
     assert _lower_body_error(model, best, truth) < 0.05
+
+
+def test_ankle_search_finds_a_push_off_plantarflexion_the_noise_cannot_reach() -> None:
+    """A foot plantarflexed 25 degrees before toe-off, the model's flat: one ankle
+    candidate holds the push-off angle within a grid step and fits better."""
+    model = BodyModel(1.72)
+    truth = _walking_pose(model)
+    truth[D["r_ankle_flexion"]] = -25.0
+    truth = model.ground(truth)[0]
+    flat = truth.copy()
+    flat[D["r_ankle_flexion"]] = 0.0
+    flat = model.ground(flat)[0]
+    Q = ankle_search(model, flat)
+    assert Q.shape == (2 * 6, N_DOF)
+    ankles = [D["l_ankle_flexion"], D["r_ankle_flexion"]]
+    others = [i for i in range(N_DOF) if i not in ankles and i != D["root_z"]]
+    np.testing.assert_array_equal(Q[:, others], np.repeat(flat[None, others], Q.shape[0], 0))
+    obs = _observe(model, truth)
+    W = obs.weights(model, Q)
+    best = Q[int(np.argmax(W))]
+    assert W.max() > obs.weights(model, flat[None, :])[0]
+    assert abs(best[D["r_ankle_flexion"]] - -25.0) <= 5.0
+    assert best[D["l_ankle_flexion"]] == flat[D["l_ankle_flexion"]]
