@@ -43,6 +43,13 @@ Array = NDArray[np.float64]
 
 #: Shortest time between two heel strikes of the same foot (cadence <= 150 steps/min).
 MIN_STRIDE_S = 0.8
+#: Shortest time between heel strikes of opposite feet. Walking stays under
+#: 150 steps/min (0.4 s steps), and even a hemiparetic step-time asymmetry of
+#: 1.6 : 1 keeps the short step above 0.3 s (Patterson KK et al. Evaluation of
+#: gait symmetry after stroke. Neurorehabil Neural Repair 2010;24(9):783-790,
+#: where ratios above 1.5 are rare). Two heel strikes closer than this are not
+#: two steps: one is an artefact, such as a tracker settling at a bout's start.
+MIN_STEP_S = 0.25
 #: An extremum must stand out by this fraction of the signal's 5-95 % range (and >= 2 cm).
 PROMINENCE_FRACTION = 0.25
 REFINE_FRACTION = 0.2
@@ -198,4 +205,32 @@ def detect_events(
                     g = b.start + float(fr)
                     events.append(Event(g / fps, g, foot, kind, b_i))
     events.sort(key=lambda e: e.frame)
-    return events
+    return drop_close_heel_strikes(events, bouts, fps)
+
+
+def drop_close_heel_strikes(events: list[Event], bouts: list[Bout], fps: float) -> list[Event]:
+    """Of two heel strikes of opposite feet less than `MIN_STEP_S` apart, keep one.
+
+    The one dropped is the nearer to its bout's start or end: an extremum
+    there has only part of its swing in the record (the local-maximum test
+    is relaxed at the ends), and the first frames after a tracker's initial
+    search are its least settled. ``events`` must be in time order.
+    """
+    gap = MIN_STEP_S * fps
+    out = list(events)
+    while True:
+        hs = [e for e in out if e.kind == HEEL_STRIKE]
+        close = [
+            (a, b)
+            for a, b in zip(hs, hs[1:], strict=False)
+            if a.bout == b.bout and a.foot != b.foot and b.frame - a.frame < gap
+        ]
+        if not close:
+            return out
+        a, b = close[0]
+        bout = bouts[a.bout]
+
+        def edge(e: Event, bout: Bout = bout) -> float:
+            return min(e.frame - bout.start, bout.stop - 1 - e.frame)
+
+        out.remove(a if edge(a) <= edge(b) else b)
