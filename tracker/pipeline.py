@@ -48,8 +48,9 @@ class TrackerConfig:
     leg search, damped depth noise, heading pull) each lowered the lower-body
     error on mocap scenes rendered side-on, three trials x three seeds:
     0.087 m without them, 0.067 m with all four (two views: 0.051 -> 0.045 m);
-    they add 2235 likelihoods to the 6561 of a frame. The ankle search (12
-    more) leaves the joint error as it was and fixes the toe-off timing.
+    with refine_M = 27 they added 2235 likelihoods to the 6561 of a frame
+    (now 1020: refine_M = 12). The ankle search (12 more) leaves the joint
+    error as it was and fixes the toe-off timing.
     """
 
     # The paper's grid (10 degrees, so +-5 per frame) cannot follow a knee that
@@ -64,8 +65,12 @@ class TrackerConfig:
     depth_cues: tuple[str, ...] = ("height",)  # single-view depth cues to average: floor, height
     apparent_height: float = 1.01  # silhouette height / body height while walking (shoes, hair)
     # A second, finer pass on each frame: the refine_M heaviest particles, each
-    # with a grid refine_interval_factor as wide (0 turns it off).
-    refine_M: int = 27
+    # with a grid refine_interval_factor as wide (0 turns it off). 12 is as
+    # accurate as 27 (side 0.081 / two views 0.061 m against 0.089 / 0.061 m,
+    # five trials x three seeds, each run with its share of seeds that fail)
+    # for 1215 likelihoods less a frame; 6 was not (a side-view failure on two
+    # of three trials).
+    refine_M: int = 12
     refine_interval_factor: float = 1.0 / 3.0
     refine_noise_scale: float = 0.3
     # With one camera, the root's noise along its optical axis is scaled by this:
