@@ -13,7 +13,8 @@ The pipeline of `analyze_gait`, in order:
    where its two feet are is what it sees; then a zero-phase Gaussian
    low-pass (`SMOOTH_SIGMA_S`, about 5 Hz) on every point;
 5. **events** per bout by Zeni's coordinate method refined by heel velocity
-   (`events.detect_events`);
+   (`events.detect_events`); cadence from the feet's crossings when they
+   give one (`cadence.crossing_cadence`), else from the steps;
 6. **steps, strides and the episode parameters** (`parameters`), with two
    consistency checks against the pelvis, which a tracker follows best: a
    stride whose footprints disagree with the pelvis' advance is dropped, and
@@ -41,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.gait.bouts import Bout, find_bouts, horizontal_velocity, is_treadmill
+from gaitwatch.tracker.gait.cadence import crossing_cadence
 from gaitwatch.tracker.gait.events import Event, detect_events
 from gaitwatch.tracker.gait.legs import apply_swap, crossing_swaps, fix_leg_swaps
 from gaitwatch.tracker.gait.parameters import PARAMETER_KEYS, build_rows, episode_parameters
@@ -251,6 +253,11 @@ def analyze_gait(
     params = episode_parameters(
         steps, strides, duration_s=duration, distance_m=distance, quality=quality
     )
+    if params["cadence_spm"] is not None:
+        # the crossings time the step period better than two end events do
+        cadence, _ = crossing_cadence(P["l_ankle"], P["r_ankle"], bouts, fps)
+        if cadence is not None:
+            params["cadence_spm"] = cadence
     mismatch = _step_mismatch(params)
     if mismatch is not None:
         params["quality"] = round(float(params["quality"] or 0.0) * max(0.0, 1.0 - 2 * mismatch), 3)
