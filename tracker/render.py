@@ -56,8 +56,7 @@ def project_capsules(
     """
     A = np.ascontiguousarray(A, dtype=np.float64)
     B = np.ascontiguousarray(B, dtype=np.float64)
-    K = cam.K
-    args = (cam.R, cam.tvec, K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam.dist5, NEAR_M)
+    args = _camera_args(cam)
     a, ra = _project_points(A, np.asarray(rA, dtype=np.float64), *args)
     b, rb = _project_points(B, np.asarray(rB, dtype=np.float64), *args)
     near = np.isnan(a[..., 0]) | np.isnan(b[..., 0])
@@ -80,22 +79,20 @@ def project_capsule_points(
     ends), and no (N, C, 3) copy of the ends is made; the result is
     `project_capsules`' exactly, NaN radii included.
     """
-    K = cam.K
     return _project_ends(
         np.ascontiguousarray(P, dtype=np.float64),
         np.asarray(ia, dtype=np.intp),
         np.asarray(ib, dtype=np.intp),
         np.asarray(rA, dtype=np.float64),
         np.asarray(rB, dtype=np.float64),
-        cam.R,
-        cam.tvec,
-        K[0, 0],
-        K[1, 1],
-        K[0, 2],
-        K[1, 2],
-        cam.dist5,
-        NEAR_M,
+        *_camera_args(cam),
     )
+
+
+def _camera_args(cam: Camera) -> tuple[object, ...]:
+    """The compiled projections' camera arguments: R, t, fx, fy, cx, cy, distortion, near plane."""
+    K = cam.K
+    return (cam.R, cam.tvec, K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam.dist5, NEAR_M)
 
 
 @nb.njit(cache=True, inline="always")
