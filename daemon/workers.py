@@ -45,6 +45,7 @@ TRACKER_KEYS = (
     "refine_M",
     "leg_search",
     "ankle_search",
+    "walk_backward",
 )
 IPF_KEYS = ("M", "interval_deg", "grid_points", "noise_per", "grounded")
 

@@ -76,12 +76,17 @@ class TrackerConfig:
     # With one camera, the root's noise along its optical axis is scaled by this:
     # the silhouette hardly shows depth; the depth cues set it instead.
     depth_noise_scale: float = 0.33
-    # Heading pulled by this fraction per frame toward the axis of travel (the
-    # root's path over travel_window frames, once it spans travel_min_m), either
-    # way along it: a first frame with the legs together leaves the heading
-    # ambiguous by tens of degrees, and walking goes along the body's axis
-    # (forward or, seldom, backward).
+    # Heading pulled by this fraction per frame toward the direction of travel
+    # (the root's path over travel_window frames, once it spans travel_min_m):
+    # a first frame with the legs together leaves the heading ambiguous by tens
+    # of degrees, and walking goes along the body's axis.
     heading_pull: float = 0.1
+    # Whether the pull may also take the backward way along the axis of travel.
+    # Off: an initial search that faced a two-view stroke walker 116 degrees
+    # off was pulled to walking backward (0.22 m error; forward only: 0.10 m,
+    # every other run of five trials x three seeds unchanged). Walking backward
+    # at the 0.6 m/s the pull needs (travel_min_m in travel_window frames) is rare.
+    walk_backward: bool = False
     travel_window: int = 10
     travel_min_m: float = 0.3
     # Each frame, also weigh the estimate with either leg set to each pose of a
@@ -199,13 +204,14 @@ def apparent_height_depth(
 
 
 def travel_axis_offset(
-    path: NDArray[np.float64], heading_deg: float, min_distance_m: float
+    path: NDArray[np.float64], heading_deg: float, min_distance_m: float, *, backward: bool = True
 ) -> float | None:
-    """Signed degrees from ``heading_deg`` to the nearer way along the axis of travel.
+    """Signed degrees from ``heading_deg`` to the direction of travel.
 
-    ``path`` (K, 2) is the root's recent floor positions, oldest first. The
-    axis runs from the first to the last; the nearer of its two ways is taken,
-    so a person walking backward is not turned round. None when the path is
+    ``path`` (K, 2) is the root's recent floor positions, oldest first; travel
+    runs from the first to the last. With ``backward`` the nearer of the two
+    ways along that axis is taken, so a person walking backward is not turned
+    round; without it, the way of travel itself. None when the path is
     shorter than ``min_distance_m`` (standing, or too few frames to tell).
     """
     d = path[-1] - path[0]
@@ -213,7 +219,7 @@ def travel_axis_offset(
         return None
     travel = float(np.degrees(np.arctan2(d[1], d[0])))
     off = (travel - heading_deg + 180.0) % 360.0 - 180.0
-    if abs(off) > 90.0:
+    if backward and abs(off) > 90.0:
         off = (off + 360.0) % 360.0 - 180.0
     return off
 
@@ -314,7 +320,12 @@ class SequenceTracker:
         """Heading change (degrees) of this frame toward the axis of travel."""
         if self.config.heading_pull <= 0 or len(self._path) < self._path.maxlen:  # type: ignore[operator]
             return 0.0
-        off = travel_axis_offset(np.array(self._path), heading, self.config.travel_min_m)
+        off = travel_axis_offset(
+            np.array(self._path),
+            heading,
+            self.config.travel_min_m,
+            backward=self.config.walk_backward,
+        )
         return 0.0 if off is None else self.config.heading_pull * off
 
     def _may_initialise(self, masks: list[NDArray[np.bool_]]) -> bool:

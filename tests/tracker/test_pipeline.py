@@ -322,6 +322,13 @@ def test_travel_axis_offset(
         assert off == pytest.approx(expected)
 
 
+def test_travel_axis_offset_forward_only_turns_a_backward_model_round() -> None:
+    path = np.linspace([0.0, 0.0], [1.0, 0.0], 10)  # walking along +x
+    assert travel_axis_offset(path, 116.0, 0.3, backward=False) == pytest.approx(-116.0)
+    assert travel_axis_offset(path, 116.0, 0.3) == pytest.approx(64.0)  # either way: to 180
+    assert travel_axis_offset(path, -170.0, 0.3, backward=False) == pytest.approx(170.0)
+
+
 def test_initial_search_waits_for_a_whole_silhouette() -> None:
     """A walker cut by the image border is not initialised on, unless no camera ever
     sees them whole (then after init_wait_frames frames)."""
