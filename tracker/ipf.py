@@ -332,11 +332,19 @@ def leg_search(
     clamped and grounded.
     """
     pairs = np.array(list(itertools.product(hip_deg, knee_deg)), dtype=np.float64)
+    return _each_leg_set(model, q, ("hip_flexion", "knee_flexion"), pairs)
+
+
+def _each_leg_set(
+    model: BodyModel, q: NDArray[np.float64], dofs: tuple[str, ...], values: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``q`` with the left leg's ``dofs`` set to each row of ``values`` (K, len(dofs)),
+    then the right leg's: (2 K, 31), clamped and grounded."""
     out = []
     for side in ("l", "r"):
-        Q = np.repeat(np.asarray(q, dtype=np.float64)[None, :], pairs.shape[0], axis=0)
-        Q[:, DOF_INDEX[f"{side}_hip_flexion"]] = pairs[:, 0]
-        Q[:, DOF_INDEX[f"{side}_knee_flexion"]] = pairs[:, 1]
+        Q = np.repeat(np.asarray(q, dtype=np.float64)[None, :], values.shape[0], axis=0)
+        for j, dof in enumerate(dofs):
+            Q[:, DOF_INDEX[f"{side}_{dof}"]] = values[:, j]
         out.append(Q)
     return model.ground(model.clamp(np.concatenate(out)))
 
@@ -354,12 +362,8 @@ def ankle_search(
     foot that lags there lifts its toe early. Returns (2 * len(ankle_deg), 31),
     clamped and grounded.
     """
-    out = []
-    for side in ("l", "r"):
-        Q = np.repeat(np.asarray(q, dtype=np.float64)[None, :], len(ankle_deg), axis=0)
-        Q[:, DOF_INDEX[f"{side}_ankle_flexion"]] = ankle_deg
-        out.append(Q)
-    return model.ground(model.clamp(np.concatenate(out)))
+    values = np.asarray(ankle_deg, dtype=np.float64)[:, None]
+    return _each_leg_set(model, q, ("ankle_flexion",), values)
 
 
 def _damped(
