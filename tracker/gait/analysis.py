@@ -257,7 +257,7 @@ def analyze_gait(
         # the crossings time the step period better than two end events do
         cadence, _ = crossing_cadence(P["l_ankle"], P["r_ankle"], bouts, fps)
         if cadence is not None:
-            params["cadence_spm"] = cadence
+            params["cadence_spm"] = round(cadence, 4)  # as `episode_parameters` rounds
     mismatch = _step_mismatch(params)
     if mismatch is not None:
         params["quality"] = round(float(params["quality"] or 0.0) * max(0.0, 1.0 - 2 * mismatch), 3)

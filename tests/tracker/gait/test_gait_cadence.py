@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from walker import synthetic_walk
 
+from gaitwatch.tracker.gait import analyze_gait
 from gaitwatch.tracker.gait.bouts import Bout
 from gaitwatch.tracker.gait.cadence import crossing_cadence, trim_end_intervals, zero_crossings
 
@@ -39,3 +40,9 @@ def test_an_odd_end_interval_is_dropped_and_a_limp_is_kept() -> None:
     np.testing.assert_allclose(trim_end_intervals(limp), limp)
     short = np.array([0.0, 0.9, 1.5, 2.1])  # too few intervals to judge: kept
     np.testing.assert_allclose(trim_end_intervals(short), short)
+
+
+def test_episode_cadence_is_rounded_like_the_other_parameters() -> None:
+    w = synthetic_walk(cadence_spm=107.3, fps=20.0, duration_s=4.0)
+    cadence = analyze_gait(w.points, w.fps).parameters["cadence_spm"]
+    assert cadence == round(cadence, 4) and cadence == pytest.approx(107.3, rel=0.01)
