@@ -19,7 +19,9 @@ Measured on the tracker's output for 30 mocap-rendered scenes (five trials,
 one and two cameras, three seeds) against the mocap's own cadence: heel
 strikes missed by more than 3 steps/min on 5 runs (worst 10.1), crossings
 on 2 (worst 4.3, both the Parkinson trial side-on); on the mocap itself the
-two agree within 2 steps/min (the treadmill trial) and 0.5 elsewhere.
+two agree within 2 steps/min (the treadmill trial) and 0.5 elsewhere. On
+the two trials with force plates, crossings give 97.6 and 104.5 steps/min
+where the plates' heel strikes give 97.7 and 104.9.
 """
 
 from __future__ import annotations
