@@ -76,8 +76,6 @@ from numpy.typing import NDArray
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS
 from gaitwatch.tracker.kinematics import POINT_INDEX, forward_kinematics, lengths_vector
 
-Radii = NDArray[np.float64]
-
 DOF_NAMES: tuple[str, ...] = (
     "root_x",
     "root_y",

@@ -54,15 +54,12 @@ def project_capsules(
     camera) gets NaN centres and is skipped by the rasteriser: it would
     project to 1e20 pixels.
     """
-    A = np.ascontiguousarray(A, dtype=np.float64)
-    B = np.ascontiguousarray(B, dtype=np.float64)
-    args = _camera_args(cam)
-    a, ra = _project_points(A, np.asarray(rA, dtype=np.float64), *args)
-    b, rb = _project_points(B, np.asarray(rB, dtype=np.float64), *args)
-    near = np.isnan(a[..., 0]) | np.isnan(b[..., 0])
-    a[near] = np.nan
-    b[near] = np.nan
-    return a, b, ra, rb
+    A = np.asarray(A, dtype=np.float64)
+    C = A.shape[1]
+    # the ends as 2 C points per particle: segment c runs from point c to point C + c
+    P = np.concatenate([A, np.asarray(B, dtype=np.float64)], axis=1)
+    ends = np.arange(C, dtype=np.intp)
+    return project_capsule_points(cam, P, ends, ends + C, rA, rB)
 
 
 def project_capsule_points(
@@ -109,27 +106,6 @@ def _project_one(x0, y0, z0, R, t, fx, fy, cx, cy, d):  # type: ignore[no-untype
     xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
     yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
     return fx * xd + cx, fy * yd + cy, zc
-
-
-@nb.njit(cache=True, parallel=True)
-def _project_points(X, r, R, t, fx, fy, cx, cy, d, near):  # type: ignore[no-untyped-def]
-    """Pixels (N, C, 2) and pixel radii (N, C) of points X (N, C, 3) with radii r (C,)."""
-    N, C = X.shape[0], X.shape[1]
-    uv = np.empty((N, C, 2))
-    rad = np.empty((N, C))
-    f = 0.5 * (fx + fy)
-    for n in nb.prange(N):
-        for c in range(C):
-            u, v, zc = _project_one(X[n, c, 0], X[n, c, 1], X[n, c, 2], R, t, fx, fy, cx, cy, d)
-            if not zc >= near:
-                uv[n, c, 0] = np.nan
-                uv[n, c, 1] = np.nan
-                rad[n, c] = np.nan
-                continue
-            uv[n, c, 0] = u
-            uv[n, c, 1] = v
-            rad[n, c] = f * r[c] / zc
-    return uv, rad
 
 
 @nb.njit(cache=True, parallel=True)
