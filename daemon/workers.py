@@ -45,7 +45,9 @@ TRACKER_KEYS = (
     "refine_M",
     "leg_search",
     "ankle_search",
+    "legs_swap",
     "walk_backward",
+    "builds",
 )
 IPF_KEYS = ("M", "interval_deg", "grid_points", "noise_per", "grounded")
 

@@ -349,6 +349,33 @@ def _each_leg_set(
     return model.ground(model.clamp(np.concatenate(out)))
 
 
+LEG_DOFS: tuple[str, ...] = (
+    "hip_flexion",
+    "hip_abduction",
+    "hip_rotation",
+    "knee_flexion",
+    "ankle_flexion",
+    "ankle_inversion",
+)
+
+
+def legs_exchanged(model: BodyModel, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``q`` with the left and right legs' angles exchanged: (1, 31), grounded.
+
+    Seen from the side, a walker with the left leg forward and one with the
+    right leg forward cast nearly the same silhouette; only the near foot's
+    slightly lower floor line and larger size tell them apart. Both legs must
+    change at once to go from one to the other, which neither the IPF's grid
+    nor the one-leg `leg_search` can do, so a model a half-cycle out of phase
+    would stay so.
+    """
+    Q = np.array(np.asarray(q, dtype=np.float64)[None, :], copy=True)
+    for dof in LEG_DOFS:
+        li, ri = DOF_INDEX[f"l_{dof}"], DOF_INDEX[f"r_{dof}"]
+        Q[0, li], Q[0, ri] = q[ri], q[li]
+    return model.ground(model.clamp(Q))
+
+
 def ankle_search(
     model: BodyModel,
     q: NDArray[np.float64],

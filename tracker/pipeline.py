@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.body_model import BodyModel
+from gaitwatch.tracker.build import BUILDS, BuildEstimate
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.ipf import (
     IntervalParticleFilter,
@@ -35,6 +36,7 @@ from gaitwatch.tracker.ipf import (
     ankle_search,
     initial_grid,
     leg_search,
+    legs_exchanged,
 )
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.likelihood import FrameObservation, mask_box
@@ -80,7 +82,11 @@ class TrackerConfig:
     # (the root's path over travel_window frames, once it spans travel_min_m):
     # a first frame with the legs together leaves the heading ambiguous by tens
     # of degrees, and walking goes along the body's axis.
-    heading_pull: float = 0.1
+    # 0.3: a side view's first frame can leave the heading 50-60 degrees off
+    # (legs together, a heavy body's wide silhouette); at 0.1 a frame that took
+    # 25 frames to undo (side-view error over six trials x six seeds 0.093 ->
+    # 0.083 m, two views 0.051 -> 0.050 m).
+    heading_pull: float = 0.3
     # Whether the pull may also take the backward way along the axis of travel.
     # Off: an initial search that faced a two-view stroke walker 116 degrees
     # off was pulled to walking backward (0.22 m error; forward only: 0.10 m,
@@ -97,8 +103,20 @@ class TrackerConfig:
     # average on 20 tracked mocap scenes and double support read 5.0 points
     # short; with it, toe-offs are +0.5 ms and double support -2.9 points.
     ankle_search: bool = True
+    # Each frame, also weigh the estimate with its legs exchanged
+    # (`ipf.legs_exchanged`), so a model half a cycle out of phase can come
+    # back in one step: side-view error 0.081 -> 0.080 m over six trials x six
+    # seeds (Parkinson and stroke 0.098 -> 0.094 m), for one likelihood a frame.
+    legs_swap: bool = True
     # Frames the initial search waits for a camera to see the person whole.
     init_wait_frames: int = 3
+    # The person's build (`build.BuildEstimate`): girth factors to choose
+    # from, by the silhouettes' area over girth_frames tracked frames from the
+    # girth_start-th on (once the heading pull has turned the model to the
+    # walk). (1.0,) keeps the average build.
+    builds: tuple[float, ...] = BUILDS
+    girth_frames: int = 5
+    girth_start: int = 15
 
 
 @dataclass(frozen=True)
@@ -270,6 +288,9 @@ class SequenceTracker:
         self._path: deque[NDArray[np.float64]] = deque(maxlen=max(self.config.travel_window, 2))
         self.lost = True
         self.likelihood_evaluations = 0
+        self._build = BuildEstimate(
+            height_m, self.config.builds, self.config.girth_frames, self.config.girth_start
+        )
 
     def _weigh(self, obs: FrameObservation, Q: NDArray[np.float64]) -> NDArray[np.float64]:
         self.likelihood_evaluations += Q.shape[0]
@@ -381,6 +402,9 @@ class SequenceTracker:
             if self.config.leg_search:
                 Q = leg_search(self.model, self.ipf.estimate)
                 self.ipf.update(Q, self._weigh(obs, Q), merge=True)
+            if self.config.legs_swap:
+                Q = legs_exchanged(self.model, self.ipf.estimate)
+                self.ipf.update(Q, self._weigh(obs, Q), merge=True)
             if self.config.ankle_search:
                 Q = ankle_search(self.model, self.ipf.estimate)
                 self.ipf.update(Q, self._weigh(obs, Q), merge=True)
@@ -392,6 +416,13 @@ class SequenceTracker:
                     prior=False,
                 )
                 self.ipf.update(Q, self._weigh(obs, Q), merge=True)
+        if self._build.pending:
+            renders = self._build.renders
+            chosen = self._build.observe(obs, self.ipf.estimate)
+            self.likelihood_evaluations += self._build.renders - renders
+            if chosen is not None:
+                self.model = chosen
+                self.ipf.model = chosen
         self._columns = columns
         self._path.append(self.ipf.estimate[:2].copy())
         q = self.ipf.estimate.copy()

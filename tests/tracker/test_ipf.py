@@ -17,6 +17,7 @@ from gaitwatch.tracker.ipf import (
     ankle_search,
     initial_grid,
     leg_search,
+    legs_exchanged,
     neighbour_offsets,
     select_distinct,
 )
@@ -485,3 +486,26 @@ def test_ankle_search_finds_a_push_off_plantarflexion_the_noise_cannot_reach() -
     assert W.max() > obs.weights(model, flat[None, :])[0]
     assert abs(best[D["r_ankle_flexion"]] - -25.0) <= 5.0
     assert best[D["l_ankle_flexion"]] == flat[D["l_ankle_flexion"]]
+
+
+def test_legs_exchanged_swaps_every_leg_angle_and_nothing_else() -> None:
+    """The other leg's angles on each leg, grounded: exchanging twice is the identity."""
+    model = BodyModel(1.72)
+    q = _walking_pose(model)
+    q[D["l_hip_flexion"]], q[D["l_knee_flexion"]], q[D["l_ankle_flexion"]] = 25.0, 5.0, 8.0
+    q[D["r_hip_flexion"]], q[D["r_knee_flexion"]], q[D["r_ankle_flexion"]] = -12.0, 35.0, -15.0
+    q[D["l_hip_abduction"]], q[D["r_hip_abduction"]] = 4.0, -2.0
+    q = model.ground(q)[0]
+    swapped = legs_exchanged(model, q)
+    assert swapped.shape == (1, N_DOF)
+    for dof in ("hip_flexion", "hip_abduction", "hip_rotation", "knee_flexion", "ankle_flexion"):
+        assert swapped[0, D[f"l_{dof}"]] == q[D[f"r_{dof}"]]
+        assert swapped[0, D[f"r_{dof}"]] == q[D[f"l_{dof}"]]
+    legs = [i for i, n in enumerate(DOF_NAMES) if n[:2] in ("l_", "r_") and "shoulder" not in n]
+    others = [i for i in range(N_DOF) if i not in legs and "elbow" not in DOF_NAMES[i] and i != 2]
+    np.testing.assert_array_equal(swapped[0, others], q[others])
+    # still on the floor, and back where it started when exchanged again
+    P = model.points(swapped)[0]
+    feet = [JOINT_INDEX[n] for n in ("l_heel", "r_heel", "l_toe", "r_toe")]
+    assert P[feet, 2].min() == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(legs_exchanged(model, swapped[0])[0], q, atol=1e-9)
