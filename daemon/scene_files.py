@@ -293,10 +293,10 @@ def mocap_scene_files(
     # leg-length estimate; telling the tracker that estimate would be telling
     # it a wrong height.
     # The floor under the figure is its lowest foot point (heel or toe marker,
-    # whichever is lower: a heel marker sits centimetres up the shoe), and the
-    # shoe's sole is drawn 1 cm below the markers.
+    # whichever is lower: a heel marker sits centimetres up the shoe), where
+    # the shoe's sole is drawn.
     feet = np.fmin.reduce([points[f"{s}_{p}"][:, 2] for s in "lr" for p in ("heel", "toe")])
-    stated = float(np.nanmedian(points["head"][:, 2] - feet) + 1.1 * shape.head[2] + 0.01)
+    stated = float(np.nanmedian(points["head"][:, 2] - feet) + 1.1 * shape.head[2])
     scene = render_scene(points, cams, rng=rng, body=shape, lead_in_frames=round(lead_in_s * fps))
     told = [perturb(c, rng) for c in cams] if calibration_error else None
     events: dict[str, list[float]] = {}

@@ -139,6 +139,24 @@ class Camera:
             self.name, size, K, self.dist.copy(), self.rvec.copy(), self.tvec.copy(), self.table
         )
 
+    def shifted_rows(self, rows: float) -> Camera:
+        """The same camera with its image moved down by ``rows`` pixels (principal point).
+
+        For a few pixels this is the image of a camera tilted up by about
+        ``rows / fy`` radians: how a small tilt error of a calibration is undone.
+        """
+        K = self.K.copy()
+        K[1, 2] += rows
+        return Camera(
+            self.name,
+            self.size,
+            K,
+            self.dist.copy(),
+            self.rvec.copy(),
+            self.tvec.copy(),
+            self.table,
+        )
+
     def to_table(self) -> dict[str, Any]:
         """The TOML table of this camera (spec section 2)."""
         return {

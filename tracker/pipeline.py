@@ -66,6 +66,15 @@ class TrackerConfig:
     depth_gain: float = 0.3  # pull of an unseen depth toward the silhouettes' depth cues
     depth_cues: tuple[str, ...] = ("height",)  # single-view depth cues to average: floor, height
     apparent_height: float = 1.01  # silhouette height / body height while walking (shoes, hair)
+    # One camera: the median of floor_row_offset over this many tracked frames
+    # (from the first) moves that camera's image rows, undoing a calibration's
+    # tilt error that would otherwise set the depth (0: off). Off by default:
+    # with 10 frames, side-on Parkinson went 0.097 -> 0.075 m and Gait2354
+    # 0.084 -> 0.077 m, but the sudden shift at the tenth frame threw three of
+    # 18 normal-walk runs onto the wrong legs (side 0.080 -> 0.084 m over six
+    # trials x six seeds).
+    floor_calibration_frames: int = 0
+    floor_near_foot: float = 1.0  # the near foot's offset there, in hip half-widths
     # A second, finer pass on each frame: the refine_M heaviest particles, each
     # with a grid refine_interval_factor as wide (0 turns it off). 12 is as
     # accurate as 27 (side 0.081 / two views 0.061 m against 0.089 / 0.061 m,
@@ -194,7 +203,11 @@ def touches_border(box: tuple[int, int, int, int], size: tuple[int, int]) -> boo
 
 
 def apparent_height_depth(
-    camera: Camera, mask: NDArray[np.bool_], at: NDArray[np.float64], height_m: float
+    camera: Camera,
+    mask: NDArray[np.bool_],
+    at: NDArray[np.float64],
+    height_m: float,
+    near_foot_m: float = 0.0,
 ) -> float | None:
     """How far to move ``at`` along the camera's floor direction so a person of ``height_m``
     standing there spans as many rows as the silhouette does (metres; > 0 is away).
@@ -209,16 +222,47 @@ def apparent_height_depth(
     if box is None or touches_border(box, camera.size):
         return None
     _, y0, _, y1 = box
-    foot = np.array([at[0], at[1], 0.0])
-    uv = camera.project(np.array([foot, foot + [0.0, 0.0, height_m]]))
+    axis = camera.R[2]  # optical axis in world coordinates
+    along = float(np.hypot(axis[0], axis[1]))
+    if along < 1e-3:
+        return None
+    toward = -np.array([axis[0], axis[1], 0.0]) / along  # floor direction to the camera
+    floor = np.array([at[0], at[1], 0.0])
+    uv = camera.project(np.array([floor + near_foot_m * toward, floor + [0.0, 0.0, height_m]]))
     h_model = float(uv[0, 1] - uv[1, 1])
     h_sil = float(y1 - y0 + 1)
     z = float(camera.depth(at))
-    axis = camera.R[2]  # optical axis in world coordinates
-    along = float(np.hypot(axis[0], axis[1]))
-    if h_model <= 0 or h_sil <= 0 or z <= 0 or along < 1e-3:
+    if h_model <= 0 or h_sil <= 0 or z <= 0:
         return None
     return (z * h_model / h_sil - z) / along
+
+
+def floor_row_offset(
+    camera: Camera,
+    mask: NDArray[np.bool_],
+    at: NDArray[np.float64],
+    height_m: float,
+    near_foot_m: float = 0.0,
+) -> float | None:
+    """Rows from where the floor should meet the silhouette to its lowest row (> 0: lower).
+
+    The person stands at the depth their apparent height gives
+    (`apparent_height_depth`, which a camera's tilt hardly changes); their
+    near foot, ``near_foot_m`` toward the camera, meets the floor there. If
+    the calibration's tilt is off, the silhouette's lowest row is off by the
+    same rows at every frame: half a degree is 6 rows at 640x480, which the
+    grounded model can only match by moving some 10 cm in depth. None when
+    the silhouette is cut by the border.
+    """
+    d = apparent_height_depth(camera, mask, at, height_m, near_foot_m)
+    box = mask_box(mask)
+    if d is None or box is None:
+        return None
+    axis = np.array([camera.R[2][0], camera.R[2][1], 0.0])
+    axis /= np.linalg.norm(axis)
+    foot = np.array([at[0], at[1], 0.0]) + (d - near_foot_m) * axis
+    v = float(camera.project(foot[None, :])[0, 1])
+    return float(box[3]) + 0.5 - v
 
 
 def travel_axis_offset(
@@ -288,6 +332,7 @@ class SequenceTracker:
         self._path: deque[NDArray[np.float64]] = deque(maxlen=max(self.config.travel_window, 2))
         self.lost = True
         self.likelihood_evaluations = 0
+        self._floor_offsets: list[float] = []
         self._build = BuildEstimate(
             height_m, self.config.builds, self.config.girth_frames, self.config.girth_start
         )
@@ -336,6 +381,17 @@ class SequenceTracker:
             if cues:
                 moves.append(np.mean(cues) * axis)
         return np.mean(moves, axis=0) if moves else np.zeros(2)
+
+    def _calibrate_floor(self, mask: NDArray[np.bool_]) -> None:
+        """Gather one frame's `floor_row_offset`; on the last, shift the camera's rows."""
+        height = self.config.apparent_height * self.model.height_m
+        near = self.config.floor_near_foot * self.model.shape.hip_half_width
+        off = floor_row_offset(self.cameras[0], mask, self.ipf.estimate[:3], height, near)
+        if off is None:
+            return
+        self._floor_offsets.append(off)
+        if len(self._floor_offsets) == self.config.floor_calibration_frames:
+            self.cameras[0] = self.cameras[0].shifted_rows(float(np.median(self._floor_offsets)))
 
     def _heading_pull(self, heading: float) -> float:
         """Heading change (degrees) of this frame toward the axis of travel."""
@@ -416,6 +472,11 @@ class SequenceTracker:
                     prior=False,
                 )
                 self.ipf.update(Q, self._weigh(obs, Q), merge=True)
+        if (
+            len(self.cameras) == 1
+            and len(self._floor_offsets) < self.config.floor_calibration_frames
+        ):
+            self._calibrate_floor(masks[0])
         if self._build.pending:
             renders = self._build.renders
             chosen = self._build.observe(obs, self.ipf.estimate)

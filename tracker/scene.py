@@ -362,14 +362,18 @@ def _body_parts(p: Mapping[str, Array], body: BodyShape) -> list[_Part]:
                 body.skin,
             )
         )
-        # shoe: a wedge from heel to toe under the ankle
+        # shoe: a wedge from heel to toe under the ankle, its sole at the heel and
+        # toe points, which stand on the floor in stance (it was drawn 1 cm lower,
+        # into the floor: the silhouette then reached a centimetre below the floor
+        # line, which a model standing on the floor matched side-on by coming
+        # some 5 cm nearer the camera)
         along = _unit(toe - heel)
         side = _unit(np.cross(along, up))
         sup = np.cross(side, along)
         w, h = body.shoe_width, body.shoe_height
         pts = []
         for base, ww, hh in ((heel, w * 0.85, h), (toe, w * 0.8, 0.45 * h)):
-            for dz in (-0.01, hh):
+            for dz in (0.0, hh):
                 for dy in (-ww, ww):
                     pts.append(base + dy * side + dz * sup)
         for k in range(8):
