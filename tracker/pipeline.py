@@ -66,13 +66,14 @@ class TrackerConfig:
     depth_gain: float = 0.3  # pull of an unseen depth toward the silhouettes' depth cues
     depth_cues: tuple[str, ...] = ("height",)  # single-view depth cues to average: floor, height
     apparent_height: float = 1.01  # silhouette height / body height while walking (shoes, hair)
-    # One camera: the median of floor_row_offset over this many tracked frames
-    # (from the first) moves that camera's image rows, undoing a calibration's
-    # tilt error that would otherwise set the depth (0: off). Off by default:
-    # with 10 frames, side-on Parkinson went 0.097 -> 0.075 m and Gait2354
-    # 0.084 -> 0.077 m, but the sudden shift at the tenth frame threw three of
-    # 18 normal-walk runs onto the wrong legs (side 0.080 -> 0.084 m over six
-    # trials x six seeds).
+    # One camera: its image rows are shifted by the initial frame's
+    # floor_row_offset, then by the median of the next floor_calibration_frames
+    # frames' offsets, undoing a calibration's tilt error that would otherwise
+    # set the depth (0: off). Off by default: one frame's offset is off by up
+    # to 4 rows with the gait phase (which foot is lowest), so over six trials
+    # x six seeds side-on it helped where the tilt error was large (Parkinson,
+    # 6.5 rows: 0.097 -> 0.071 m) and hurt where it was small (gaitkit healthy
+    # 0.050 -> 0.066 m); 0.080 -> 0.079 m over all (30 frames: 0.078 m).
     floor_calibration_frames: int = 0
     floor_near_foot: float = 1.0  # the near foot's offset there, in hip half-widths
     # A second, finer pass on each frame: the refine_M heaviest particles, each
@@ -96,6 +97,9 @@ class TrackerConfig:
     # 25 frames to undo (side-view error over six trials x six seeds 0.093 ->
     # 0.083 m, two views 0.051 -> 0.050 m).
     heading_pull: float = 0.3
+    # Further off the travel than this, the heading is set to the travel's at
+    # once (two-view stroke walker 0.077 -> 0.067 m; the rest within noise).
+    heading_snap_deg: float = 45.0
     # Whether the pull may also take the backward way along the axis of travel.
     # Off: an initial search that faced a two-view stroke walker 116 degrees
     # off was pulled to walking backward (0.22 m error; forward only: 0.10 m,
@@ -333,6 +337,7 @@ class SequenceTracker:
         self.lost = True
         self.likelihood_evaluations = 0
         self._floor_offsets: list[float] = []
+        self._floor_shifted = False
         self._build = BuildEstimate(
             height_m, self.config.builds, self.config.girth_frames, self.config.girth_start
         )
@@ -382,28 +387,46 @@ class SequenceTracker:
                 moves.append(np.mean(cues) * axis)
         return np.mean(moves, axis=0) if moves else np.zeros(2)
 
-    def _calibrate_floor(self, mask: NDArray[np.bool_]) -> None:
-        """Gather one frame's `floor_row_offset`; on the last, shift the camera's rows."""
+    def _calibrate_floor(self, mask: NDArray[np.bool_], at: NDArray[np.float64]) -> None:
+        """Shift the camera's rows by this frame's `floor_row_offset` before the initial
+        search; then gather the offsets left and, on the last frame, shift by their median."""
         height = self.config.apparent_height * self.model.height_m
         near = self.config.floor_near_foot * self.model.shape.hip_half_width
-        off = floor_row_offset(self.cameras[0], mask, self.ipf.estimate[:3], height, near)
+        off = floor_row_offset(self.cameras[0], mask, at, height, near)
         if off is None:
+            return
+        if not self._floor_shifted:
+            self.cameras[0] = self.cameras[0].shifted_rows(off)
+            self._floor_shifted = True
             return
         self._floor_offsets.append(off)
         if len(self._floor_offsets) == self.config.floor_calibration_frames:
             self.cameras[0] = self.cameras[0].shifted_rows(float(np.median(self._floor_offsets)))
 
     def _heading_pull(self, heading: float) -> float:
-        """Heading change (degrees) of this frame toward the axis of travel."""
-        if self.config.heading_pull <= 0 or len(self._path) < self._path.maxlen:  # type: ignore[operator]
+        """Heading change (degrees) of this frame toward the axis of travel.
+
+        Within ``heading_snap_deg`` of it, a fraction ``heading_pull`` of the
+        way, once the path spans ``travel_window`` frames. Further off, the
+        whole way, as soon as a shorter path shows the travel: a first frame
+        that faced a two-view stroke walker 115 degrees off had cost 10 frames
+        of 0.13 m error before the pull could act.
+        """
+        if self.config.heading_pull <= 0 or len(self._path) < 2:
             return 0.0
+        path = np.array(self._path)
+        full = len(self._path) == self._path.maxlen
         off = travel_axis_offset(
-            np.array(self._path),
+            path,
             heading,
-            self.config.travel_min_m,
+            self.config.travel_min_m if full else 0.5 * self.config.travel_min_m,
             backward=self.config.walk_backward,
         )
-        return 0.0 if off is None else self.config.heading_pull * off
+        if off is None:
+            return 0.0
+        if abs(off) > self.config.heading_snap_deg:
+            return off
+        return self.config.heading_pull * off if full else 0.0
 
     def _may_initialise(self, masks: list[NDArray[np.bool_]]) -> bool:
         """Whether to run the initial grid search on this frame.
@@ -436,6 +459,12 @@ class SequenceTracker:
             return None
         if self.lost and not self._may_initialise(masks):
             return None
+        if (
+            len(self.cameras) == 1
+            and len(self._floor_offsets) < self.config.floor_calibration_frames
+        ):
+            at = np.array([origin[0], origin[1], 0.0]) if self.lost else self.ipf.estimate[:3]
+            self._calibrate_floor(masks[0], at)
         obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
         initialised = self.lost
         if self.lost:
@@ -472,11 +501,6 @@ class SequenceTracker:
                     prior=False,
                 )
                 self.ipf.update(Q, self._weigh(obs, Q), merge=True)
-        if (
-            len(self.cameras) == 1
-            and len(self._floor_offsets) < self.config.floor_calibration_frames
-        ):
-            self._calibrate_floor(masks[0])
         if self._build.pending:
             renders = self._build.renders
             chosen = self._build.observe(obs, self.ipf.estimate)

@@ -374,6 +374,24 @@ def test_travel_axis_offset_forward_only_turns_a_backward_model_round() -> None:
     assert travel_axis_offset(path, -170.0, 0.3, backward=False) == pytest.approx(170.0)
 
 
+def test_heading_far_off_the_travel_is_set_to_it_at_once() -> None:
+    """A heading 100 degrees off jumps to the travel as soon as a short path shows it;
+    20 degrees off is pulled a fraction of the way, once the full window is in."""
+    tracker = SequenceTracker([side_view()], HEIGHT, TrackerConfig(), np.random.default_rng(0))
+    cfg = tracker.config
+    step = 0.06  # metres a frame along +x (1.2 m/s at 20 fps)
+    tracker._path.extend([np.array([0.0, 0.0]), np.array([step, 0.0])])
+    assert tracker._heading_pull(100.0) == 0.0  # 0.06 m of path tells no direction yet
+    for k in range(2, 4):
+        tracker._path.append(np.array([k * step, 0.0]))
+    assert tracker._heading_pull(100.0) == pytest.approx(-100.0)  # 0.18 m: enough to snap
+    assert tracker._heading_pull(20.0) == 0.0  # not yet a full window for the pull
+    for k in range(4, cfg.travel_window):
+        tracker._path.append(np.array([k * step, 0.0]))
+    assert tracker._heading_pull(20.0) == pytest.approx(-cfg.heading_pull * 20.0)
+    assert tracker._heading_pull(-100.0) == pytest.approx(100.0)
+
+
 def test_initial_search_waits_for_a_whole_silhouette() -> None:
     """A walker cut by the image border is not initialised on, unless no camera ever
     sees them whole (then after init_wait_frames frames)."""
