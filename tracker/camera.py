@@ -18,7 +18,7 @@ Recommended use::
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import cv2
@@ -147,15 +147,7 @@ class Camera:
         """
         K = self.K.copy()
         K[1, 2] += rows
-        return Camera(
-            self.name,
-            self.size,
-            K,
-            self.dist.copy(),
-            self.rvec.copy(),
-            self.tvec.copy(),
-            self.table,
-        )
+        return replace(self, K=K)
 
     def to_table(self) -> dict[str, Any]:
         """The TOML table of this camera (spec section 2)."""

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from gaitwatch.tracker.body_model import DOF_INDEX, DOF_NAMES, N_DOF, BodyModel
+from gaitwatch.tracker.body_model import DOF_CHAIN, DOF_INDEX, DOF_NAMES, N_DOF, BodyModel
 
 # Standard deviation of the white noise on the R DOFs, per frame at 20 fps
 # (metres for root_x/y/z, degrees for angles). Root motion is also recentred by
@@ -355,14 +355,9 @@ def _each_leg_set(
     return model.ground(model.clamp(np.concatenate(out)))
 
 
-LEG_DOFS: tuple[str, ...] = (
-    "hip_flexion",
-    "hip_abduction",
-    "hip_rotation",
-    "knee_flexion",
-    "ankle_flexion",
-    "ankle_inversion",
-)
+# The two legs' DOFs, in the same order (hip flexion ... ankle inversion).
+_LEFT_LEG = [i for i, chain in enumerate(DOF_CHAIN) if chain == "left_leg"]
+_RIGHT_LEG = [i for i, chain in enumerate(DOF_CHAIN) if chain == "right_leg"]
 
 
 def legs_exchanged(model: BodyModel, q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -375,10 +370,9 @@ def legs_exchanged(model: BodyModel, q: NDArray[np.float64]) -> NDArray[np.float
     nor the one-leg `leg_search` can do, so a model a half-cycle out of phase
     would stay so.
     """
-    Q = np.array(np.asarray(q, dtype=np.float64)[None, :], copy=True)
-    for dof in LEG_DOFS:
-        li, ri = DOF_INDEX[f"l_{dof}"], DOF_INDEX[f"r_{dof}"]
-        Q[0, li], Q[0, ri] = q[ri], q[li]
+    q = np.asarray(q, dtype=np.float64)
+    Q = np.array(q[None, :], copy=True)
+    Q[0, _LEFT_LEG], Q[0, _RIGHT_LEG] = q[_RIGHT_LEG], q[_LEFT_LEG]
     return model.ground(model.clamp(Q))
 
 

@@ -206,6 +206,17 @@ def touches_border(box: tuple[int, int, int, int], size: tuple[int, int]) -> boo
     return x0 <= 1 or y0 <= 1 or x1 >= w - 2 or y1 >= h - 2
 
 
+def floor_direction(camera: Camera) -> tuple[NDArray[np.float64], float] | None:
+    """The camera's optical axis on the floor: unit (2,) direction away from the camera,
+    and the axis' horizontal part (its length before normalising). None for a camera
+    looking straight down, which has no floor direction."""
+    axis = camera.R[2]  # optical axis in world coordinates
+    along = float(np.hypot(axis[0], axis[1]))
+    if along < 1e-3:
+        return None
+    return np.array([axis[0], axis[1]]) / along, along
+
+
 def apparent_height_depth(
     camera: Camera,
     mask: NDArray[np.bool_],
@@ -226,13 +237,13 @@ def apparent_height_depth(
     if box is None or touches_border(box, camera.size):
         return None
     _, y0, _, y1 = box
-    axis = camera.R[2]  # optical axis in world coordinates
-    along = float(np.hypot(axis[0], axis[1]))
-    if along < 1e-3:
+    direction = floor_direction(camera)
+    if direction is None:
         return None
-    toward = -np.array([axis[0], axis[1], 0.0]) / along  # floor direction to the camera
+    away, along = direction
     floor = np.array([at[0], at[1], 0.0])
-    uv = camera.project(np.array([floor + near_foot_m * toward, floor + [0.0, 0.0, height_m]]))
+    near_foot = floor - near_foot_m * np.append(away, 0.0)
+    uv = camera.project(np.array([near_foot, floor + [0.0, 0.0, height_m]]))
     h_model = float(uv[0, 1] - uv[1, 1])
     h_sil = float(y1 - y0 + 1)
     z = float(camera.depth(at))
@@ -260,11 +271,10 @@ def floor_row_offset(
     """
     d = apparent_height_depth(camera, mask, at, height_m, near_foot_m)
     box = mask_box(mask)
-    if d is None or box is None:
+    direction = floor_direction(camera)
+    if d is None or box is None or direction is None:
         return None
-    axis = np.array([camera.R[2][0], camera.R[2][1], 0.0])
-    axis /= np.linalg.norm(axis)
-    foot = np.array([at[0], at[1], 0.0]) + (d - near_foot_m) * axis
+    foot = np.array([at[0], at[1], 0.0]) + (d - near_foot_m) * np.append(direction[0], 0.0)
     v = float(camera.project(foot[None, :])[0, 1])
     return float(box[3]) + 0.5 - v
 
@@ -370,11 +380,10 @@ class SequenceTracker:
         """
         moves = []
         for cam, mask in zip(self.cameras, masks, strict=True):
-            axis = np.array([cam.R[2][0], cam.R[2][1]])
-            norm = np.linalg.norm(axis)
-            if norm < 1e-6 or not mask.any():
+            direction = floor_direction(cam)
+            if direction is None or not mask.any():
                 continue
-            axis /= norm
+            axis = direction[0]
             cues = []
             if "floor" in self.config.depth_cues:
                 cues.append(float(np.dot(origin - root[:2], axis)))
