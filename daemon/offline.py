@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import time
 import tomllib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.camera import CalibrationError, Camera, parse_calibration
+from gaitwatch.tracker.floor_level import level_cameras
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
 from gaitwatch.tracker.silhouette import SilhouetteExtractor
@@ -138,6 +139,42 @@ def episode_points(
     return pts, w
 
 
+def segmented_frames(
+    videos: Sequence[Path],
+    cameras: list[Camera],
+    extractors: list[SilhouetteExtractor],
+    counts: dict[str, int],
+) -> Iterator[list[NDArray[np.bool_]] | None]:
+    """Each frame's silhouettes, one per camera, decoded and segmented one frame at a time.
+
+    None for a frame OpenCV could not segment (counted in ``counts["corrupt"]``);
+    ``counts["read"]`` is the frames read. The pixels go no further than here.
+    """
+    caps, _, _ = open_videos(videos, cameras)
+    counts.update(read=0, corrupt=0)
+    try:
+        while True:
+            frames = []
+            for cap in caps:
+                ok, frame = cap.read()
+                frames.append(frame if ok else None)
+            if any(f is None for f in frames):
+                return
+            index = counts["read"]
+            counts["read"] += 1
+            try:
+                masks = [ext.apply(f) for ext, f in zip(extractors, frames, strict=True)]
+            except cv2.error:
+                counts["corrupt"] += 1
+                logger.warning("frame %d: could not be segmented; skipped", index)
+                masks = None
+            del frames
+            yield masks
+    finally:
+        for cap in caps:
+            cap.release()
+
+
 def analyze_videos(
     videos: Sequence[Path],
     cameras: list[Camera],
@@ -152,59 +189,60 @@ def analyze_videos(
 ) -> dict[str, Any]:
     """Segment, track and measure synchronised videos; returns the spec's analyze JSON object.
 
+    A lone camera is levelled first (`floor_level.level_cameras`): a pass
+    that only segments, over at most ``floor_level_frames`` frames with a
+    person, measures the rows by which its calibration misses the floor.
     ``timings``, when given, receives the seconds spent decoding and
-    segmenting (``segment_s``) and tracking (``track_s``), and the number of
-    likelihood evaluations (``likelihoods``), for the benchmark.
+    segmenting (``segment_s``, both passes) and tracking (``track_s``), and
+    the number of likelihood evaluations (``likelihoods``), for the benchmark.
     """
     height_m = check_height(height_m)
     caps, video_fps, n_frames = open_videos(videos, cameras)
+    for cap in caps:
+        cap.release()
     rate = float(fps) if fps else video_fps
     if not rate or rate <= 0:
         raise AnalyzeError("the video does not state its frame rate: give it with --fps")
     if backgrounds and len(backgrounds) != len(cameras):
         raise AnalyzeError(f"{len(backgrounds)} --background image(s) for {len(cameras)} camera(s)")
-    extractors = [
-        SilhouetteExtractor(background=load_background(bg, cam) if backgrounds else None)
-        for bg, cam in zip(backgrounds or [None] * len(cameras), cameras, strict=True)
-    ]
-    tracker = SequenceTracker(cameras, height_m, tracker_config, rng)
+    images = (
+        [load_background(bg, cam) for bg, cam in zip(backgrounds, cameras, strict=True)]
+        if backgrounds
+        else [None] * len(cameras)
+    )
+
+    def extractors() -> list[SilhouetteExtractor]:
+        return [SilhouetteExtractor(background=img) for img in images]
+
+    config = tracker_config or TrackerConfig()
+    counts: dict[str, int] = {}
+    t0 = time.perf_counter()
+    tracked_cameras, offset = level_cameras(
+        cameras, segmented_frames(videos, cameras, extractors(), counts), height_m, config
+    )
+    if offset is not None:
+        logger.info("camera [%s]: rows levelled by %+.1f to the floor", cameras[0].table, offset)
+    t_seg = time.perf_counter() - t0
+    tracker = SequenceTracker(tracked_cameras, height_m, config, rng)
     tracked: list[TrackedFrame] = []
-    index = 0
-    corrupt = 0
-    t_seg = t_track = 0.0
-    try:
-        while True:
-            t0 = time.perf_counter()
-            frames = []
-            for cap in caps:
-                ok, frame = cap.read()
-                frames.append(frame if ok else None)
-            if any(f is None for f in frames):
-                break
-            try:
-                masks = [ext.apply(f) for ext, f in zip(extractors, frames, strict=True)]
-            except cv2.error:
-                corrupt += 1
-                logger.warning("frame %d: could not be segmented; skipped", index)
-                masks = None
-            del frames  # the pixels go no further than here
-            t1 = time.perf_counter()
-            est = tracker.step(masks) if masks is not None else None
-            t_seg += t1 - t0
-            t_track += time.perf_counter() - t1
-            if est is not None:
-                tracked.append(TrackedFrame(index, est))
-            index += 1
-            if progress is not None:
-                progress(index, n_frames)
-    finally:
-        for cap in caps:
-            cap.release()
+    t_track = 0.0
+    frames = segmented_frames(videos, cameras, extractors(), counts)
+    t0 = time.perf_counter()
+    for index, masks in enumerate(frames):
+        t1 = time.perf_counter()
+        est = tracker.step(masks) if masks is not None else None
+        t_seg += t1 - t0
+        t0 = time.perf_counter()
+        t_track += t0 - t1
+        if est is not None:
+            tracked.append(TrackedFrame(index, est))
+        if progress is not None:
+            progress(index + 1, n_frames)
     if timings is not None:
         timings.update(
             segment_s=t_seg, track_s=t_track, likelihoods=float(tracker.likelihood_evaluations)
         )
-    if index == 0:
+    if counts["read"] == 0:
         raise AnalyzeError(f"video {videos[0]}: no frame could be decoded")
     if not tracked:
         raise AnalyzeError(
@@ -212,7 +250,9 @@ def analyze_videos(
             "learnt background (give --background IMAGE if the person is there from the first "
             "frame)"
         )
-    return build_result(tracked, cameras, height_m, rate, frames_read=index, corrupt=corrupt)
+    return build_result(
+        tracked, cameras, height_m, rate, frames_read=counts["read"], corrupt=counts["corrupt"]
+    )
 
 
 def build_result(

@@ -48,6 +48,7 @@ TRACKER_KEYS = (
     "legs_swap",
     "walk_backward",
     "builds",
+    "floor_level",
 )
 IPF_KEYS = ("M", "interval_deg", "grid_points", "noise_per", "grounded")
 
@@ -148,14 +149,21 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
 
     Returns ``{"gait", "steps", "strides", "quality", "frames_tracked"}``.
     """
+    from gaitwatch.tracker.floor_level import level_cameras
     from gaitwatch.tracker.gait import analyze_gait
     from gaitwatch.tracker.joints import JOINTS
     from gaitwatch.tracker.pipeline import SequenceTracker
 
     started = time.monotonic()
     rng = np.random.default_rng([ctx.seed, episode.id])
-    tracker = SequenceTracker(ctx.cameras, ctx.height_m, tracker_config(ctx.tracker), rng=rng)
+    config = tracker_config(ctx.tracker)
     T = episode.frames
+    cameras, offset = level_cameras(
+        ctx.cameras, (episode.unpack(i) for i in range(T)), ctx.height_m, config
+    )
+    if offset is not None:
+        logger.info("episode %s: camera rows levelled by %+.1f to the floor", episode.id, offset)
+    tracker = SequenceTracker(cameras, ctx.height_m, config, rng=rng)
     points = {name: np.full((T, 3), np.nan) for name in JOINTS}
     weights = np.zeros(T)
     overlaps = []

@@ -66,16 +66,13 @@ class TrackerConfig:
     depth_gain: float = 0.3  # pull of an unseen depth toward the silhouettes' depth cues
     depth_cues: tuple[str, ...] = ("height",)  # single-view depth cues to average: floor, height
     apparent_height: float = 1.01  # silhouette height / body height while walking (shoes, hair)
-    # One camera: its image rows are shifted by the initial frame's
-    # floor_row_offset, then by the median of the next floor_calibration_frames
-    # frames' offsets, undoing a calibration's tilt error that would otherwise
-    # set the depth (0: off). Off by default: one frame's offset is off by up
-    # to 4 rows with the gait phase (which foot is lowest), so over six trials
-    # x six seeds side-on it helped where the tilt error was large (Parkinson,
-    # 6.5 rows: 0.097 -> 0.071 m) and hurt where it was small (gaitkit healthy
-    # 0.050 -> 0.066 m); 0.080 -> 0.079 m over all (30 frames: 0.078 m).
-    floor_calibration_frames: int = 0
-    floor_near_foot: float = 1.0  # the near foot's offset there, in hip half-widths
+    # One camera: shift its rows by the median floor_row_offset of the walk
+    # before tracking (`floor_level.level_cameras`, which callers that hold
+    # the sequence run), undoing a calibration's tilt error that would
+    # otherwise set the depth: side-view error 0.081 -> 0.075 m over six trials
+    # x six seeds. From at most floor_level_frames frames with a whole person.
+    floor_level: bool = True
+    floor_level_frames: int = 400
     # A second, finer pass on each frame: the refine_M heaviest particles, each
     # with a grid refine_interval_factor as wide (0 turns it off). 12 is as
     # accurate as 27 (side 0.081 / two views 0.061 m against 0.089 / 0.061 m,
@@ -252,33 +249,6 @@ def apparent_height_depth(
     return (z * h_model / h_sil - z) / along
 
 
-def floor_row_offset(
-    camera: Camera,
-    mask: NDArray[np.bool_],
-    at: NDArray[np.float64],
-    height_m: float,
-    near_foot_m: float = 0.0,
-) -> float | None:
-    """Rows from where the floor should meet the silhouette to its lowest row (> 0: lower).
-
-    The person stands at the depth their apparent height gives
-    (`apparent_height_depth`, which a camera's tilt hardly changes); their
-    near foot, ``near_foot_m`` toward the camera, meets the floor there. If
-    the calibration's tilt is off, the silhouette's lowest row is off by the
-    same rows at every frame: half a degree is 6 rows at 640x480, which the
-    grounded model can only match by moving some 10 cm in depth. None when
-    the silhouette is cut by the border.
-    """
-    d = apparent_height_depth(camera, mask, at, height_m, near_foot_m)
-    box = mask_box(mask)
-    direction = floor_direction(camera)
-    if d is None or box is None or direction is None:
-        return None
-    foot = np.array([at[0], at[1], 0.0]) + (d - near_foot_m) * np.append(direction[0], 0.0)
-    v = float(camera.project(foot[None, :])[0, 1])
-    return float(box[3]) + 0.5 - v
-
-
 def travel_axis_offset(
     path: NDArray[np.float64], heading_deg: float, min_distance_m: float, *, backward: bool = True
 ) -> float | None:
@@ -346,8 +316,6 @@ class SequenceTracker:
         self._path: deque[NDArray[np.float64]] = deque(maxlen=max(self.config.travel_window, 2))
         self.lost = True
         self.likelihood_evaluations = 0
-        self._floor_offsets: list[float] = []
-        self._floor_shifted = False
         self._build = BuildEstimate(
             height_m, self.config.builds, self.config.girth_frames, self.config.girth_start
         )
@@ -395,22 +363,6 @@ class SequenceTracker:
             if cues:
                 moves.append(np.mean(cues) * axis)
         return np.mean(moves, axis=0) if moves else np.zeros(2)
-
-    def _calibrate_floor(self, mask: NDArray[np.bool_], at: NDArray[np.float64]) -> None:
-        """Shift the camera's rows by this frame's `floor_row_offset` before the initial
-        search; then gather the offsets left and, on the last frame, shift by their median."""
-        height = self.config.apparent_height * self.model.height_m
-        near = self.config.floor_near_foot * self.model.shape.hip_half_width
-        off = floor_row_offset(self.cameras[0], mask, at, height, near)
-        if off is None:
-            return
-        if not self._floor_shifted:
-            self.cameras[0] = self.cameras[0].shifted_rows(off)
-            self._floor_shifted = True
-            return
-        self._floor_offsets.append(off)
-        if len(self._floor_offsets) == self.config.floor_calibration_frames:
-            self.cameras[0] = self.cameras[0].shifted_rows(float(np.median(self._floor_offsets)))
 
     def _heading_pull(self, heading: float) -> float:
         """Heading change (degrees) of this frame toward the axis of travel.
@@ -468,12 +420,6 @@ class SequenceTracker:
             return None
         if self.lost and not self._may_initialise(masks):
             return None
-        if (
-            len(self.cameras) == 1
-            and len(self._floor_offsets) < self.config.floor_calibration_frames
-        ):
-            at = np.array([origin[0], origin[1], 0.0]) if self.lost else self.ipf.estimate[:3]
-            self._calibrate_floor(masks[0], at)
         obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
         initialised = self.lost
         if self.lost:
@@ -539,10 +485,17 @@ def track_sequence(
     rng: np.random.Generator | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[FrameEstimate | None]:
-    """Track a whole sequence; ``progress(i)`` is called after each frame."""
+    """Track a whole sequence; ``progress(i)`` is called after each frame.
+
+    A lone camera is first levelled on the whole sequence (`floor_level.level_cameras`).
+    """
+    from gaitwatch.tracker.floor_level import level_cameras  # it builds on this module
+
+    frames = list(mask_frames)
+    cameras, _ = level_cameras(cameras, frames, height_m, config)
     tracker = SequenceTracker(cameras, height_m, config, rng)
     out: list[FrameEstimate | None] = []
-    for i, masks in enumerate(mask_frames):
+    for i, masks in enumerate(frames):
         out.append(tracker.step(masks))
         if progress is not None:
             progress(i)

@@ -7,10 +7,12 @@ video, tracked by the IPF and compared with the trial's joint centres.
 
 The bounds are regression guards set from measurements (see the closing
 note of the tracker issue for the numbers), with room for the run-to-run
-spread of a particle filter (three seeds: side view 0.053-0.059 m on the
-Rajagopal trial, 0.051-0.063 m on gaitkit's, 0.077-0.082 m on Gait2354's;
-two views 0.042-0.049 m); the targets are 0.07 m for one side view and
-0.05 m for two views.
+spread of a particle filter (six seeds, side view with the camera levelled
+to the floor: 0.049-0.107 m on the Rajagopal trial, 0.049-0.078 m on
+gaitkit's healthy walk, 0.062-0.079 m on its Parkinson walk, 0.072-0.082 m
+on Gait2354's; two views 0.042-0.052 m); the targets are 0.07 m for one side
+view and 0.05 m for two views. The Parkinson walk's camera is told 6 rows
+off by the calibration error: without the levelling it read 0.086-0.102 m.
 """
 
 from __future__ import annotations
@@ -41,7 +43,12 @@ def _track(trial: str, setup: str) -> tuple[float, float, int, int]:
 
 @pytest.mark.parametrize(
     ("trial", "bound"),
-    [("motion_capture_walk", 0.08), ("gaitkit_example_healthy", 0.09), ("subject01_walk1", 0.12)],
+    [
+        ("motion_capture_walk", 0.08),
+        ("gaitkit_example_healthy", 0.09),
+        ("gaitkit_example_parkinson", 0.085),
+        ("subject01_walk1", 0.095),
+    ],
 )
 def test_side_view(trial: str, bound: float) -> None:
     err, _, tracked, visible = _track(trial, "side")

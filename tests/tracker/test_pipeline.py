@@ -18,7 +18,6 @@ from gaitwatch.tracker.pipeline import (
     TrackerConfig,
     apparent_height_depth,
     body_origin,
-    floor_row_offset,
     lateral_shift,
     silhouette_columns,
     track_sequence,
@@ -282,50 +281,6 @@ def test_apparent_height_depth_finds_the_silhouettes_distance() -> None:
     cut[: rows[0] + 20] = False
     cut[0, :] = mask.any(axis=0)
     assert apparent_height_depth(cam, cut, at, drawn) is None
-
-
-def test_floor_row_offset_measures_a_calibrations_tilt_error_in_rows() -> None:
-    """A calibration that puts the image 5 rows off says so, and the shifted camera agrees."""
-    model = BodyModel(HEIGHT)
-    cam = side_view()
-    q = model.ground(model.neutral(0.0, 0.0, 0.0)[None, :])[0]
-    mask = _masks(model, cam, q[None, :])[0]
-    rows = np.flatnonzero(mask.any(axis=1))
-    drawn = (rows[-1] - rows[0] + 1) / cam.K[1, 1] * float(cam.depth(q[:3]))
-    near = model.shape.hip_half_width  # the feet are under the hips
-    # the right calibration: the near foot meets the floor within a few rows of
-    # the silhouette's lowest (the model's own apparent height is not exactly `drawn`)
-    right = floor_row_offset(cam, mask, q[:3], drawn, near)
-    assert right is not None and abs(right) < 3.0
-    # a calibration whose image sits 5 rows too high (a tilt error of 0.4 degrees),
-    # asked with the root 0.2 m off in depth: the offset does not depend on it
-    told = cam.shifted_rows(-5.0)
-    off = floor_row_offset(told, mask, q[:3] + [0.0, 0.2, 0.0], drawn, near)
-    assert off is not None and off - right == pytest.approx(5.0, abs=0.5)
-    fixed = told.shifted_rows(off - right)
-    again = floor_row_offset(fixed, mask, q[:3], drawn, near)
-    assert again == pytest.approx(right, abs=0.5)
-    np.testing.assert_allclose(fixed.project(q[None, :3]), cam.project(q[None, :3]), atol=0.5)
-    # a person cut by the border tells nothing
-    cut = mask.copy()
-    cut[-1, :] = mask.any(axis=0)
-    assert floor_row_offset(cam, cut, q[:3], drawn, near) is None
-
-
-def test_floor_calibration_moves_a_tilted_cameras_rows_back() -> None:
-    """With ``floor_calibration_frames``, one camera told 5 rows off is put back within a row."""
-    model = BodyModel(HEIGHT)
-    cam = side_view()
-    masks = _masks(model, cam, _walk(model, 4, x0=-0.2))
-    cfg = TrackerConfig(ipf=IPFConfig(M=9), floor_calibration_frames=3, builds=(1.0,))
-    shifts = []
-    for told in (cam, cam.shifted_rows(-5.0)):
-        tracker = SequenceTracker([told], HEIGHT, cfg, np.random.default_rng(0))
-        for m in masks:
-            tracker.step([m])
-        shifts.append(tracker.cameras[0].K[1, 2] - told.K[1, 2])
-    assert shifts[1] - shifts[0] == pytest.approx(5.0, abs=1.0)
-    assert abs(shifts[0]) < 3.0  # the right calibration is hardly moved
 
 
 def test_track_sequence_reports_progress() -> None:

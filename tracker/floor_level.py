@@ -1,0 +1,140 @@
+"""Where the floor meets the silhouettes: a single camera's tilt error, measured and undone.
+
+A calibration's tilt is its least certain angle (a checkerboard on the floor
+seen at a grazing angle), and a side view is the most sensitive to it: half
+a degree moves the whole image about 6 rows at 640x480, and the grounded
+model, whose feet must stand on the floor, can only follow those rows by
+moving some 10 cm in depth. The person's apparent height, which the tilt
+hardly changes, tells the depth instead; at that depth the near foot should
+meet the floor on the silhouette's lowest row. What is left is the tilt
+error, in rows (`floor_row_offset`).
+
+One frame's offset swings by a few rows with the gait phase (which foot is
+lowest, heel or toe), so `camera_row_offset` takes the median over a whole
+walk, and `level_cameras` shifts the camera's rows by it before tracking.
+Over six mocap trials x six seeds seen side-on with a perturbed calibration
+(0.5 degrees, 10 mm), lower-body error 0.081 -> 0.075 m (Parkinson walker
+0.096 -> 0.073 m; the scenes' true calibration gives 0.069 m). It is for one
+camera only: with two the views fix the depth between them, and shifting
+each by its own offset made them worse (0.0495 -> 0.0521 m).
+
+Recommended use::
+
+    offset = camera_row_offset(masks, camera, height_m=1.01 * 1.72, near_foot_m=0.084)
+    cameras, offset = level_cameras(cameras, mask_frames, height_m=1.72)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.body_model import BodyModel
+from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.likelihood import mask_box
+from gaitwatch.tracker.pipeline import (
+    TrackerConfig,
+    apparent_height_depth,
+    body_origin,
+    floor_direction,
+)
+
+# frames with a whole silhouette below which no offset is claimed: a few
+# frames of one gait phase are off by up to 4 rows
+MIN_LEVEL_FRAMES = 10
+
+
+def floor_row_offset(
+    camera: Camera,
+    mask: NDArray[np.bool_],
+    at: NDArray[np.float64],
+    height_m: float,
+    near_foot_m: float = 0.0,
+) -> float | None:
+    """Rows from where the floor should meet the silhouette to its lowest row (> 0: lower).
+
+    The person stands at the depth their apparent height gives
+    (`apparent_height_depth`, which a camera's tilt hardly changes); their
+    near foot, ``near_foot_m`` toward the camera, meets the floor there. If
+    the calibration's tilt is off, the silhouette's lowest row is off by the
+    same rows at every frame. ``at`` need only be roughly where the person
+    is: its depth error is what the apparent height takes out. None when the
+    silhouette is cut by the border.
+    """
+    d = apparent_height_depth(camera, mask, at, height_m, near_foot_m)
+    box = mask_box(mask)
+    direction = floor_direction(camera)
+    if d is None or box is None or direction is None:
+        return None
+    foot = np.array([at[0], at[1], 0.0]) + (d - near_foot_m) * np.append(direction[0], 0.0)
+    v = float(camera.project(foot[None, :])[0, 1])
+    return float(box[3]) + 0.5 - v
+
+
+def camera_row_offset(
+    masks: Iterable[NDArray[np.bool_]],
+    camera: Camera,
+    height_m: float,
+    near_foot_m: float,
+    *,
+    min_person_px: int = 150,
+    max_frames: int | None = None,
+) -> tuple[float, int] | None:
+    """The median `floor_row_offset` over a walk seen by one camera, and its frame count.
+
+    Each frame's person stands at the floor point under the silhouette
+    (`pipeline.body_origin`); frames with nobody (fewer than
+    ``min_person_px`` pixels) or a person cut by the border are skipped.
+    None with fewer than `MIN_LEVEL_FRAMES` usable frames.
+    """
+    offsets: list[float] = []
+    for mask in masks:
+        if int(np.count_nonzero(mask)) < min_person_px:
+            continue
+        origin = body_origin([mask], [camera])
+        if origin is None:
+            continue
+        off = floor_row_offset(
+            camera, mask, np.array([origin[0], origin[1], 0.0]), height_m, near_foot_m
+        )
+        if off is not None:
+            offsets.append(off)
+            if max_frames is not None and len(offsets) >= max_frames:
+                break
+    if len(offsets) < MIN_LEVEL_FRAMES:
+        return None
+    return float(np.median(offsets)), len(offsets)
+
+
+def level_cameras(
+    cameras: list[Camera],
+    mask_frames: Iterable[list[NDArray[np.bool_]] | None],
+    height_m: float,
+    config: TrackerConfig | None = None,
+) -> tuple[list[Camera], float | None]:
+    """The cameras to track with, and the rows the single camera was shifted by (None: not).
+
+    Only a lone camera is levelled, and only with ``config.floor_level``;
+    ``mask_frames`` holds one list of masks per frame (None for a frame that
+    could not be segmented). The person's height is the tracker's apparent
+    height, and the near foot is a hip half-width toward the camera (the
+    feet are under the hips).
+    """
+    config = config or TrackerConfig()
+    if len(cameras) != 1 or not config.floor_level:
+        return list(cameras), None
+    near = BodyModel(height_m).shape.hip_half_width
+    found = camera_row_offset(
+        (m[0] for m in mask_frames if m is not None),
+        cameras[0],
+        config.apparent_height * height_m,
+        near,
+        min_person_px=config.min_person_px,
+        max_frames=config.floor_level_frames,
+    )
+    if found is None:
+        return list(cameras), None
+    offset, _ = found
+    return [cameras[0].shifted_rows(offset)], offset
