@@ -20,7 +20,7 @@ each by its own offset made them worse (0.0495 -> 0.0521 m).
 
 Recommended use::
 
-    offset = camera_row_offset(masks, camera, height_m=1.01 * 1.72, near_foot_m=0.084)
+    offset = camera_row_offset(masks, camera, height_m=1.72, near_foot_m=0.084)
     cameras, offset = level_cameras(cameras, mask_frames, height_m=1.72)
 """
 

@@ -65,7 +65,13 @@ class TrackerConfig:
     init_noise_scale: float = 3.0  # wider noise on R during those iterations
     depth_gain: float = 0.3  # pull of an unseen depth toward the silhouettes' depth cues
     depth_cues: tuple[str, ...] = ("height",)  # single-view depth cues to average: floor, height
-    apparent_height: float = 1.01  # silhouette height / body height while walking (shoes, hair)
+    # Silhouette height / body height while walking, the silhouette's lowest
+    # row being the near foot's (a hip half-width nearer the camera than the
+    # root). 1.01 with the root's own depth for the foot had stood in for that
+    # foot; with it, 1.0: side-view error 0.075 -> 0.072 m over six trials x six
+    # seeds (the walks' own ratios are 0.986-1.010: grey hair lost on a pale
+    # wall, knees bent, shoes; 1.5 % is 5 cm of depth at 3.6 m).
+    apparent_height: float = 1.0
     # One camera: shift its rows by the median floor_row_offset of the walk
     # before tracking (`floor_level.level_cameras`, which callers that hold
     # the sequence run), undoing a calibration's tilt error that would
@@ -357,7 +363,8 @@ class SequenceTracker:
                 cues.append(float(np.dot(origin - root[:2], axis)))
             if "height" in self.config.depth_cues:
                 height = self.config.apparent_height * self.model.height_m
-                d = apparent_height_depth(cam, mask, root, height)
+                near = self.model.shape.hip_half_width  # the feet are under the hips
+                d = apparent_height_depth(cam, mask, root, height, near)
                 if d is not None:
                     cues.append(d)
             if cues:

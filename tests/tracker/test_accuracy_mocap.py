@@ -8,8 +8,8 @@ video, tracked by the IPF and compared with the trial's joint centres.
 The bounds are regression guards set from measurements (see the closing
 note of the tracker issue for the numbers), with room for the run-to-run
 spread of a particle filter (six seeds, side view with the camera levelled
-to the floor: 0.049-0.107 m on the Rajagopal trial, 0.049-0.078 m on
-gaitkit's healthy walk, 0.062-0.079 m on its Parkinson walk, 0.072-0.082 m
+to the floor: 0.043-0.086 m on the Rajagopal trial, 0.045-0.094 m on
+gaitkit's healthy walk, 0.056-0.077 m on its Parkinson walk, 0.069-0.087 m
 on Gait2354's; two views 0.042-0.052 m); the targets are 0.07 m for one side
 view and 0.05 m for two views. The Parkinson walk's camera is told 6 rows
 off by the calibration error: without the levelling it read 0.086-0.102 m.

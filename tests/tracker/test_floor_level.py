@@ -85,7 +85,7 @@ def test_level_cameras_puts_a_tilted_single_camera_back_within_a_row() -> None:
         cams, offset = level_cameras([told], frames, HEIGHT)
         assert offset is not None
         levelled[error] = cams[0].K[1, 2] - cam.K[1, 2]  # rows left off the truth
-    # the model's own silhouettes stand a little off the 1.01 H person the
+    # the model's own silhouettes stand a little off the person of height H the
     # levelling assumes; that bias is the same whatever the tilt error
     bias = levelled[0.0]
     assert abs(bias) < 3.0
