@@ -73,6 +73,25 @@ def floor_row_offset(
     return float(box[3]) + 0.5 - v
 
 
+def frame_row_offset(
+    mask: NDArray[np.bool_],
+    camera: Camera,
+    height_m: float,
+    near_foot_m: float,
+    min_person_px: int = 150,
+) -> float | None:
+    """One frame's `floor_row_offset`, the person standing at the floor point under the
+    silhouette (`pipeline.body_origin`); None with nobody (fewer than ``min_person_px``
+    pixels) or a person cut by the border."""
+    if int(np.count_nonzero(mask)) < min_person_px:
+        return None
+    origin = body_origin([mask], [camera])
+    if origin is None:
+        return None
+    at = np.array([origin[0], origin[1], 0.0])
+    return floor_row_offset(camera, mask, at, height_m, near_foot_m)
+
+
 def camera_row_offset(
     masks: Iterable[NDArray[np.bool_]],
     camera: Camera,
@@ -82,23 +101,14 @@ def camera_row_offset(
     min_person_px: int = 150,
     max_frames: int | None = None,
 ) -> tuple[float, int] | None:
-    """The median `floor_row_offset` over a walk seen by one camera, and its frame count.
+    """The median `frame_row_offset` over a walk seen by one camera, and its frame count.
 
-    Each frame's person stands at the floor point under the silhouette
-    (`pipeline.body_origin`); frames with nobody (fewer than
-    ``min_person_px`` pixels) or a person cut by the border are skipped.
-    None with fewer than `MIN_LEVEL_FRAMES` usable frames.
+    Reads masks until ``max_frames`` of them have given an offset. None with
+    fewer than `MIN_LEVEL_FRAMES` usable frames.
     """
     offsets: list[float] = []
     for mask in masks:
-        if int(np.count_nonzero(mask)) < min_person_px:
-            continue
-        origin = body_origin([mask], [camera])
-        if origin is None:
-            continue
-        off = floor_row_offset(
-            camera, mask, np.array([origin[0], origin[1], 0.0]), height_m, near_foot_m
-        )
+        off = frame_row_offset(mask, camera, height_m, near_foot_m, min_person_px)
         if off is not None:
             offsets.append(off)
             if max_frames is not None and len(offsets) >= max_frames:

@@ -26,7 +26,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.floor_level import MIN_LEVEL_FRAMES, frame_row_offset
 from gaitwatch.tracker.silhouette import SegmentationParams, SilhouetteExtractor
 
 logger = logging.getLogger(__name__)
@@ -198,6 +200,51 @@ def person_masks(
     ext = SilhouetteExtractor(SegmentationParams(work_width=work_width))
     for index, frame in frames:
         yield index, ext.apply(frame)
+
+
+#: A tilt error above this (half a degree is 6 rows at 640x480) is worth a new floor pose.
+FLOOR_TILT_WARN_DEG = 0.5
+
+
+class FloorLine:
+    """Where a walker of known height meets the floor, against the calibration's floor.
+
+    Watches the masks going to `measure_height` and keeps, per frame, only
+    `floor_level.frame_row_offset` (a number): the rows between the
+    silhouette's lowest row and the floor line at the depth the walker's
+    apparent height gives. A median well off zero is a tilt error of the
+    floor pose, which the height measurement alone can mistake for a height.
+    """
+
+    def __init__(self, cam: Camera, height_m: float | None, skip: int = 10) -> None:
+        self.cam = cam
+        self.height_m = height_m
+        # the near foot is under the near hip, as the tracker's levelling has it
+        self.near_foot_m = BodyModel(height_m).shape.hip_half_width if height_m else 0.0
+        self.skip = skip  # as `measure_height`: the background model is still learning
+        self.offsets: list[float] = []
+
+    def watch(
+        self, masks: Iterable[tuple[int, NDArray[np.bool_]]]
+    ) -> Iterable[tuple[int, NDArray[np.bool_]]]:
+        """The same masks, their row offsets noted on the way."""
+        for n, (index, mask) in enumerate(masks):
+            if self.height_m is not None and n >= self.skip:
+                off = frame_row_offset(
+                    np.asarray(mask, dtype=bool), self.cam, self.height_m, self.near_foot_m,
+                    MIN_SILHOUETTE_PX,
+                )  # fmt: skip
+                if off is not None:
+                    self.offsets.append(off)
+            yield index, mask
+
+    def result(self) -> tuple[float, float, int] | None:
+        """Median rows (> 0: the feet lower than the calibration's floor), the tilt that is
+        in degrees, and the frames counted; None below `floor_level.MIN_LEVEL_FRAMES`."""
+        if len(self.offsets) < MIN_LEVEL_FRAMES:
+            return None
+        rows = float(np.median(self.offsets))
+        return rows, float(np.degrees(np.arctan2(rows, self.cam.K[1, 1]))), len(self.offsets)
 
 
 def measure_height(

@@ -339,7 +339,8 @@ def _run_check(args: argparse.Namespace) -> int:
             cam = cam.scaled(f)
         step = auto_step(src.info, 10.0)
         frames = src.frames(step=step, max_seconds=args.seconds if src.info.live else None)
-        meas = check.measure_height(cam, check.person_masks(frames))
+        floor = check.FloorLine(cam, args.expect_height)
+        meas = check.measure_height(cam, floor.watch(check.person_masks(frames)))
     if meas.median_m is None:
         raise intrinsics.CalibrationRefused(
             f"{args.video}: no whole person was found (head to feet inside the image). Start "
@@ -350,6 +351,7 @@ def _run_check(args: argparse.Namespace) -> int:
         f"{meas.q75_m:.3f}, {meas.n_frames} frames)"
     )
     if args.expect_height is not None:
+        _print_floor_line(floor, len(cameras))
         err = meas.median_m - args.expect_height
         if abs(err) > args.tolerance:
             print(
@@ -360,3 +362,24 @@ def _run_check(args: argparse.Namespace) -> int:
             return EXIT_REFUSED
         print(f"  matches the expected {args.expect_height:.2f} m ({err:+.3f} m)")
     return EXIT_REFUSED if doubts else 0
+
+
+def _print_floor_line(floor: check.FloorLine, n_cameras: int) -> None:
+    """Where the walker's feet meet the floor against where the calibration puts it."""
+    level = floor.result()
+    if level is None:
+        print("  floor line          too few whole frames of the walker to tell")
+        return
+    rows, degrees, n = level
+    print(
+        f"  floor line          the feet meet the floor {abs(rows):.1f} rows "
+        f"{'below' if rows >= 0 else 'above'} where the calibration puts it "
+        f"({degrees:+.2f} degrees of tilt, {n} frames)"
+    )
+    if abs(degrees) > check.FLOOR_TILT_WARN_DEG:
+        alone = "this camera alone is levelled by the tracker, but " if n_cameras == 1 else ""
+        print(
+            f"  warning: {alone}a tilt error over {check.FLOOR_TILT_WARN_DEG} degrees sets "
+            f"depths and step widths off: re-run `gaitwatch calibrate floor` with the board "
+            f"flat on the floor"
+        )

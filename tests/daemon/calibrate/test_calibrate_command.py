@@ -20,6 +20,7 @@ from charuco_scene import (
     write_video,
 )
 
+from gaitwatch.daemon.calibrate import calibfile
 from gaitwatch.daemon.cli import main
 from gaitwatch.tracker.camera import parse_calibration
 
@@ -53,6 +54,12 @@ def test_board_command_writes_a_pdf(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "larger than A4" in capsys.readouterr().out
     assert main(["calibrate", "board", "--out", str(tmp_path / "t.pdf"), *big, "--tile"]) == 0
     assert "8 A4 sheets to trim and tape together" in capsys.readouterr().out
+
+
+def _floor_line_rows(out: str) -> float:
+    """The signed rows of `calibrate check`'s floor line (> 0: feet below the floor line)."""
+    words = out.split("the feet meet the floor ")[1].split()
+    return float(words[0]) * (1.0 if words[2] == "below" else -1.0)
 
 
 def test_two_cameras_intrinsics_floor_and_check(
@@ -172,6 +179,27 @@ def test_two_cameras_intrinsics_floor_and_check(
     measured = float(out.split("walker's height")[1].split()[0])
     assert measured == pytest.approx(PERSON_HEIGHT, abs=0.03)
     assert "matches the expected" in out
+    # the floor line: a good floor pose meets the walker's feet within half a degree
+    rows = _floor_line_rows(out)
+    assert abs(np.degrees(np.arctan2(rows, cams[0].K[1, 1]))) < 0.5
+    assert "re-run `gaitwatch calibrate floor` with the board" not in out
+    # a floor pose whose image sits 12 rows too high (0.9 degrees of tilt) is told
+    tilted = tmp_path / "tilted.toml"
+    calibfile.save(tilted, [cams[0].shifted_rows(-12.0)])
+    main(
+        [
+            "calibrate",
+            "check",
+            "--calib",
+            str(tilted),
+            str(videos["walk"]),
+            "--expect-height",
+            str(PERSON_HEIGHT),
+        ]
+    )
+    out = capsys.readouterr().out
+    assert _floor_line_rows(out) - rows == pytest.approx(12.0, abs=1.5)
+    assert "this camera alone is levelled by the tracker" in out
 
     # a floor calibrated with the wrong square size gives a wrong height: caught
     assert (
