@@ -58,7 +58,19 @@ class TrackerConfig:
     # The paper's grid (10 degrees, so +-5 per frame) cannot follow a knee that
     # swings 10-16 degrees per frame at 20 fps; 20 degrees can (lower-body error
     # on rendered walks 0.13 m -> 0.09 m, see the closing notes of issue 3).
-    ipf: IPFConfig = field(default_factory=lambda: IPFConfig(interval_deg=20.0))
+    # The knees' grid is a quarter wider again (+-12.5 degrees): a knee flexes
+    # 12-15 degrees a frame after toe-off and extends as fast before heel
+    # strike, and at +-10 the model's knee lagged (3-4 degrees too flexed at
+    # terminal swing, 6-8 short of peak swing), so heel strikes came late, toe-offs
+    # early and double support read 3.4 points short. Over six trials x six
+    # seeds: double support within 5 points 51 -> 61 of 72 runs (bias -3.4 ->
+    # -1.2), joint error side 0.072 -> 0.072 m, two views 0.0495 -> 0.0489 m;
+    # x1.5 coarsened the grid (side 0.075 m).
+    ipf: IPFConfig = field(
+        default_factory=lambda: IPFConfig(
+            interval_deg=20.0, interval_scale={"l_knee_flexion": 1.25, "r_knee_flexion": 1.25}
+        )
+    )
     target_px: float = 96.0  # person height in pixels at the working resolution
     min_person_px: int = 150  # silhouette area (full resolution) below which nobody is seen
     init_refine_iterations: int = 10  # IPF iterations on the first frame after the grid search
