@@ -5,7 +5,14 @@ renderer), writes it as a video file in a temporary folder, and runs the real
 daemon on it: capture -> segmentation -> episode detection -> a worker process
 (IPF tracking + gait) -> a temporary SQLite database -> the REST API on a free
 loopback port. It prints the episode's gait parameters beside the scene's
-ground truth, the balance summary, and where the API and its token are.
+truth, the balance summary, and where the API and its token are.
+
+The truth has two columns. "scene 3D" is the same gait computation on the
+scene's own 3D points: what the tracker would give were it exact. "design"
+is what the walk was generated with; its events are the generator's, not
+Zeni's coordinate events, so its stance and double support are not what
+any kinematic method reads off these feet (on the demo walk the scene's own
+points read double support 28 % against the design's 21 %).
 """
 
 from __future__ import annotations
@@ -21,6 +28,8 @@ import threading
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 HELP = "run the whole pipeline on a built-in walking scene and print the gait it measures"
 
@@ -97,6 +106,21 @@ count = 1
 {tracker}"""
 
 
+def scene_parameters(truth: dict[str, Any]) -> dict[str, Any]:
+    """The gait parameters of the scene's own 3D points (the ground-truth JSON's frames)."""
+    from gaitwatch.tracker.gait import analyze_gait
+
+    frames = truth.get("frames") or []
+    if not frames:
+        return {}
+    n = 1 + max(f["index"] for f in frames)
+    points = {name: np.full((n, 3), np.nan) for name in truth["joints"]}
+    for f in frames:
+        for name, p in f["points"].items():
+            points[name][f["index"]] = p
+    return dict(analyze_gait(points, float(truth["fps"])).parameters)
+
+
 def _print_results(daemon: Any, truth: dict[str, Any], took: float) -> int:
     import httpx
 
@@ -109,12 +133,14 @@ def _print_results(daemon: Any, truth: dict[str, Any], took: float) -> int:
     for e in items:
         if e["status"] != "measured":
             print(f"  episode {e['id']}: {e['status']} ({e.get('reason')})")
-    true = truth.get("params", {})
+    design = truth.get("params", {})
+    scene = scene_parameters(truth)
     for e in measured:
         print(f"\nepisode {e['id']} ({e['start']} .. {e['end']}), camera {e['camera']}")
-        print(f"  {'parameter':<26}{'measured':>10}{'true':>10}  unit")
+        print(f"  {'parameter':<26}{'measured':>10}{'scene 3D':>10}{'design':>10}  unit")
         for key, label, unit in SHOWN:
-            print(f"  {label:<26}{_fmt(e['gait'].get(key)):>10}{_fmt(true.get(key)):>10}  {unit}")
+            row = [_fmt(v.get(key)) for v in (e["gait"], scene, design)]
+            print(f"  {label:<26}{row[0]:>10}{row[1]:>10}{row[2]:>10}  {unit}")
     balance = httpx.get(f"{url}/api/v1/balance", headers=headers, timeout=10)
     print("\nbalance summary:")
     if balance.status_code == 200:
