@@ -361,7 +361,7 @@ _RIGHT_LEG = [i for i, chain in enumerate(DOF_CHAIN) if chain == "right_leg"]
 
 
 def legs_exchanged(model: BodyModel, q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``q`` with the left and right legs' angles exchanged: (1, 31), grounded.
+    """``q`` (31,) or (N, 31) with the left and right legs' angles exchanged: (N, 31), grounded.
 
     Seen from the side, a walker with the left leg forward and one with the
     right leg forward cast nearly the same silhouette; only the near foot's
@@ -370,9 +370,9 @@ def legs_exchanged(model: BodyModel, q: NDArray[np.float64]) -> NDArray[np.float
     nor the one-leg `leg_search` can do, so a model a half-cycle out of phase
     would stay so.
     """
-    q = np.asarray(q, dtype=np.float64)
-    Q = np.array(q[None, :], copy=True)
-    Q[0, _LEFT_LEG], Q[0, _RIGHT_LEG] = q[_RIGHT_LEG], q[_LEFT_LEG]
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    Q = q.copy()
+    Q[:, _LEFT_LEG], Q[:, _RIGHT_LEG] = q[:, _RIGHT_LEG], q[:, _LEFT_LEG]
     return model.ground(model.clamp(Q))
 
 

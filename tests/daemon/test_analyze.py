@@ -97,7 +97,19 @@ def test_episode_gait_is_measured(analyzed):
     assert len(result["episodes"]) == 1
     gait = result["episodes"][0]["gait"]
     assert gait["speed_mps"] == pytest.approx(truth["params"]["speed_mps"], rel=0.1)
-    assert gait["steps"] >= 4
+    # the steps between the walk's heel strikes within the tracked frames (5 here);
+    # the first and last, with the walker half out of view, may be lost (9 seeds:
+    # 3-5 steps counted)
+    first, last = result["frames"][0]["t"], result["frames"][-1]["t"]
+    strikes = [
+        t
+        for k in ("l_heel_strike", "r_heel_strike")
+        for t in truth["events"][k]
+        if first <= t <= last
+    ]
+    visible = len(strikes) - 1
+    assert visible >= 4
+    assert visible - 2 <= gait["steps"] <= visible
 
 
 def test_trc_export_reads_back(analyzed):
