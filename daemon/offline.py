@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.camera import CalibrationError, Camera, parse_calibration
-from gaitwatch.tracker.floor_level import level_cameras
+from gaitwatch.tracker.floor_level import MAX_LEVEL_DEG, TILT_WARN_DEG, Levelling, level_cameras
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
 from gaitwatch.tracker.silhouette import SilhouetteExtractor
@@ -139,6 +139,28 @@ def episode_points(
     return pts, w
 
 
+def log_levelling(levelling: Levelling, what: str) -> None:
+    """Say what the floor levelling measured: info when applied, a warning when the
+    calibration's tilt looks off by more than `floor_level.TILT_WARN_DEG`."""
+    if levelling.offset_rows is None or levelling.tilt_deg is None:
+        return
+    rows, tilt = levelling.offset_rows, levelling.tilt_deg
+    if not levelling.applied:
+        logger.warning(
+            "%s: the feet meet the floor %+.1f rows (%+.1f degrees of tilt) off the "
+            "calibration's floor, more than %.0f degrees: not levelled. Check the calibration "
+            "with `gaitwatch calibrate check VIDEO --expect-height H`",
+            what, rows, tilt, MAX_LEVEL_DEG,
+        )  # fmt: skip
+    elif abs(tilt) > TILT_WARN_DEG:
+        logger.warning(
+            "%s: camera rows levelled by %+.1f to the floor (%+.2f degrees of tilt: re-run "
+            "`gaitwatch calibrate floor`)", what, rows, tilt,
+        )  # fmt: skip
+    else:
+        logger.info("%s: camera rows levelled by %+.1f to the floor", what, rows)
+
+
 def segmented_frames(
     videos: Sequence[Path],
     cameras: list[Camera],
@@ -217,13 +239,12 @@ def analyze_videos(
     config = tracker_config or TrackerConfig()
     counts: dict[str, int] = {}
     t0 = time.perf_counter()
-    tracked_cameras, offset = level_cameras(
+    levelling = level_cameras(
         cameras, segmented_frames(videos, cameras, extractors(), counts), height_m, config
     )
-    if offset is not None:
-        logger.info("camera [%s]: rows levelled by %+.1f to the floor", cameras[0].table, offset)
+    log_levelling(levelling, f"camera [{cameras[0].table}]")
     t_seg = time.perf_counter() - t0
-    tracker = SequenceTracker(tracked_cameras, height_m, config, rng)
+    tracker = SequenceTracker(levelling.cameras, height_m, config, rng)
     tracked: list[TrackedFrame] = []
     t_track = 0.0
     frames = segmented_frames(videos, cameras, extractors(), counts)

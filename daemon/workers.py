@@ -150,6 +150,7 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
 
     Returns ``{"gait", "steps", "strides", "quality", "frames_tracked"}``.
     """
+    from gaitwatch.daemon.offline import log_levelling
     from gaitwatch.tracker.floor_level import level_cameras
     from gaitwatch.tracker.gait import analyze_gait
     from gaitwatch.tracker.joints import JOINTS
@@ -159,12 +160,11 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     rng = np.random.default_rng([ctx.seed, episode.id])
     config = tracker_config(ctx.tracker)
     T = episode.frames
-    cameras, offset = level_cameras(
+    levelling = level_cameras(
         ctx.cameras, (episode.unpack(i) for i in range(T)), ctx.height_m, config
     )
-    if offset is not None:
-        logger.info("episode %s: camera rows levelled by %+.1f to the floor", episode.id, offset)
-    tracker = SequenceTracker(cameras, ctx.height_m, config, rng=rng)
+    log_levelling(levelling, f"episode {episode.id}")
+    tracker = SequenceTracker(levelling.cameras, ctx.height_m, config, rng=rng)
     points = {name: np.full((T, 3), np.nan) for name in JOINTS}
     weights = np.zeros(T)
     overlaps = []

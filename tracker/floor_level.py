@@ -21,12 +21,13 @@ each by its own offset made them worse (0.0495 -> 0.0521 m).
 Recommended use::
 
     offset = camera_row_offset(masks, camera, height_m=1.72, near_foot_m=0.084)
-    cameras, offset = level_cameras(cameras, mask_frames, height_m=1.72)
+    cameras = level_cameras(cameras, mask_frames, height_m=1.72).cameras
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -118,13 +119,36 @@ def camera_row_offset(
     return float(np.median(offsets)), len(offsets)
 
 
+@dataclass(frozen=True)
+class Levelling:
+    """What `level_cameras` measured and did.
+
+    ``offset_rows`` is the lone camera's measured offset (None: not measured:
+    several cameras, the option off, or too few whole frames); ``applied``
+    whether the cameras were shifted by it. An offset beyond `MAX_LEVEL_DEG`
+    of tilt is not applied: no calibration that passed `calibrate check` is
+    that far off, so feet hidden by furniture or a wrong height are likelier.
+    """
+
+    cameras: list[Camera]
+    offset_rows: float | None = None
+    tilt_deg: float | None = None
+    applied: bool = False
+
+
+#: Offsets worth more tilt than this are reported, not applied.
+MAX_LEVEL_DEG = 2.0
+#: A tilt error above this (half a degree is 6 rows at 640x480) is worth a new floor pose.
+TILT_WARN_DEG = 0.5
+
+
 def level_cameras(
     cameras: list[Camera],
     mask_frames: Iterable[list[NDArray[np.bool_]] | None],
     height_m: float,
     config: TrackerConfig | None = None,
-) -> tuple[list[Camera], float | None]:
-    """The cameras to track with, and the rows the single camera was shifted by (None: not).
+) -> Levelling:
+    """The cameras to track with: a lone camera shifted by its walk's `camera_row_offset`.
 
     Only a lone camera is levelled, and only with ``config.floor_level``;
     ``mask_frames`` holds one list of masks per frame (None for a frame that
@@ -134,7 +158,7 @@ def level_cameras(
     """
     config = config or TrackerConfig()
     if len(cameras) != 1 or not config.floor_level:
-        return list(cameras), None
+        return Levelling(list(cameras))
     near = BodyModel(height_m).shape.hip_half_width
     found = camera_row_offset(
         (m[0] for m in mask_frames if m is not None),
@@ -145,6 +169,9 @@ def level_cameras(
         max_frames=config.floor_level_frames,
     )
     if found is None:
-        return list(cameras), None
+        return Levelling(list(cameras))
     offset, _ = found
-    return [cameras[0].shifted_rows(offset)], offset
+    tilt = float(np.degrees(np.arctan2(offset, cameras[0].K[1, 1])))
+    if abs(tilt) > MAX_LEVEL_DEG:
+        return Levelling(list(cameras), offset, tilt, applied=False)
+    return Levelling([cameras[0].shifted_rows(offset)], offset, tilt, applied=True)

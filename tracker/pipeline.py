@@ -585,7 +585,7 @@ def track_sequence(
     from gaitwatch.tracker.floor_level import level_cameras  # it builds on this module
 
     frames = list(mask_frames)
-    cameras, _ = level_cameras(cameras, frames, height_m, config)
+    cameras = level_cameras(cameras, frames, height_m, config).cameras
     tracker = SequenceTracker(cameras, height_m, config, rng)
     out: list[FrameEstimate | None] = []
     for i, masks in enumerate(frames):

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.floor_level import MIN_LEVEL_FRAMES, frame_row_offset
+from gaitwatch.tracker.floor_level import MIN_LEVEL_FRAMES, TILT_WARN_DEG, frame_row_offset
 from gaitwatch.tracker.silhouette import SegmentationParams, SilhouetteExtractor
 
 logger = logging.getLogger(__name__)
@@ -202,8 +202,7 @@ def person_masks(
         yield index, ext.apply(frame)
 
 
-#: A tilt error above this (half a degree is 6 rows at 640x480) is worth a new floor pose.
-FLOOR_TILT_WARN_DEG = 0.5
+FLOOR_TILT_WARN_DEG = TILT_WARN_DEG
 
 
 class FloorLine:

@@ -212,3 +212,26 @@ def test_paths_are_not_created_on_error(normative_side_scene, tmp_path):
     out = tmp_path / "r.json"
     assert main(["analyze", *args, "--json", str(out)]) == 2
     assert not out.exists() and not list(Path(tmp_path).iterdir())
+
+
+def test_levelling_is_logged_and_a_far_off_floor_is_warned(caplog):
+    """A levelled camera is logged; a tilt past half a degree asks for a new floor pose, and
+    one past the levelling's limit says it was not applied and how to check."""
+    from gaitwatch.daemon.offline import log_levelling
+    from gaitwatch.tracker.floor_level import Levelling
+    from gaitwatch.tracker.scene_setups import side_view
+
+    cam = side_view()
+    with caplog.at_level("INFO", logger="gaitwatch.daemon.offline"):
+        log_levelling(Levelling([cam], 2.0, 0.2, applied=True), "camera [a]")
+        log_levelling(Levelling([cam], 8.0, 0.8, applied=True), "camera [b]")
+        log_levelling(Levelling([cam], 40.0, 4.1, applied=False), "camera [c]")
+        log_levelling(Levelling([cam]), "camera [d]")
+    by_camera = {r.getMessage().split(":")[0]: r for r in caplog.records}
+    assert by_camera["camera [a]"].levelname == "INFO"
+    assert by_camera["camera [b]"].levelname == "WARNING"
+    assert "re-run `gaitwatch calibrate floor`" in by_camera["camera [b]"].getMessage()
+    assert by_camera["camera [c]"].levelname == "WARNING"
+    assert "not levelled" in by_camera["camera [c]"].getMessage()
+    assert "calibrate check" in by_camera["camera [c]"].getMessage()
+    assert "camera [d]" not in by_camera  # nothing measured, nothing said

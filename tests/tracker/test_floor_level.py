@@ -7,7 +7,9 @@ import pytest
 
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.floor_level import (
+    MAX_LEVEL_DEG,
     MIN_LEVEL_FRAMES,
+    Levelling,
     camera_row_offset,
     floor_row_offset,
     level_cameras,
@@ -82,15 +84,22 @@ def test_level_cameras_puts_a_tilted_single_camera_back_within_a_row() -> None:
     levelled = {}
     for error in (0.0, -6.0, 4.0):
         told = cam.shifted_rows(error)
-        cams, offset = level_cameras([told], frames, HEIGHT)
-        assert offset is not None
-        levelled[error] = cams[0].K[1, 2] - cam.K[1, 2]  # rows left off the truth
+        lv = level_cameras([told], frames, HEIGHT)
+        assert lv.applied and lv.offset_rows is not None and lv.tilt_deg is not None
+        assert abs(lv.tilt_deg) < 1.0
+        levelled[error] = lv.cameras[0].K[1, 2] - cam.K[1, 2]  # rows left off the truth
     # the model's own silhouettes stand a little off the person of height H the
     # levelling assumes; that bias is the same whatever the tilt error
     bias = levelled[0.0]
     assert abs(bias) < 3.0
     for error in (-6.0, 4.0):
         assert levelled[error] == pytest.approx(bias, abs=1.0)
+    # 40 rows (about 4 degrees) is no small tilt error: measured, said, not applied
+    told = cam.shifted_rows(-40.0)
+    lv = level_cameras([told], frames, HEIGHT)
+    assert lv.offset_rows == pytest.approx(40.0 + bias, abs=1.5)
+    assert lv.tilt_deg is not None and lv.tilt_deg > MAX_LEVEL_DEG
+    assert not lv.applied and lv.cameras == [told]
 
 
 def test_level_cameras_leaves_two_views_short_walks_and_the_option_off_alone() -> None:
@@ -101,16 +110,16 @@ def test_level_cameras_leaves_two_views_short_walks_and_the_option_off_alone() -
     # too few frames with a whole person: no claim
     empty = np.zeros_like(masks[0])
     few = [[m] for m in masks[: MIN_LEVEL_FRAMES - 1]] + [[empty]] * 5 + [None]
-    assert level_cameras([told], few, HEIGHT) == ([told], None)
+    assert level_cameras([told], few, HEIGHT) == Levelling([told])
     assert camera_row_offset([f[0] for f in few if f is not None], told, HEIGHT, 0.08) is None
     # switched off
     frames = [[m] for m in masks]
     off = TrackerConfig(floor_level=False)
-    assert level_cameras([told], frames, HEIGHT, off) == ([told], None)
+    assert level_cameras([told], frames, HEIGHT, off) == Levelling([told])
     # two cameras: their views fix the depth between them; neither is moved
     a, b = two_views()
     pair = [[m, m] for m in masks]
-    assert level_cameras([a, b], pair, HEIGHT) == ([a, b], None)
+    assert level_cameras([a, b], pair, HEIGHT) == Levelling([a, b])
     # the frame budget: no more frames are read than asked for
     seen = []
 
@@ -120,5 +129,5 @@ def test_level_cameras_leaves_two_views_short_walks_and_the_option_off_alone() -
             yield f
 
     few_frames = TrackerConfig(floor_level_frames=MIN_LEVEL_FRAMES)
-    _, offset = level_cameras([told], counted(), HEIGHT, few_frames)
-    assert offset is not None and len(seen) == MIN_LEVEL_FRAMES
+    lv = level_cameras([told], counted(), HEIGHT, few_frames)
+    assert lv.applied and len(seen) == MIN_LEVEL_FRAMES
