@@ -207,14 +207,16 @@ def analyze_videos(
     tracker_config: TrackerConfig | None = None,
     rng: np.random.Generator | None = None,
     progress: Callable[[int, int], None] | None = None,
+    level_progress: Callable[[int, int], None] | None = None,
     timings: dict[str, float] | None = None,
 ) -> dict[str, Any]:
     """Segment, track and measure synchronised videos; returns the spec's analyze JSON object.
 
     A lone camera is levelled first (`floor_level.level_cameras`): a pass
     that only segments, over at most ``floor_level_frames`` frames with a
-    person, measures the rows by which its calibration misses the floor.
-    ``timings``, when given, receives the seconds spent decoding and
+    person, measures the rows by which its calibration misses the floor;
+    ``level_progress(done, total)`` follows it as ``progress`` follows the
+    tracking. ``timings``, when given, receives the seconds spent decoding and
     segmenting (``segment_s``, both passes) and tracking (``track_s``), and
     the number of likelihood evaluations (``likelihoods``), for the benchmark.
     """
@@ -239,9 +241,14 @@ def analyze_videos(
     config = tracker_config or TrackerConfig()
     counts: dict[str, int] = {}
     t0 = time.perf_counter()
-    levelling = level_cameras(
-        cameras, segmented_frames(videos, cameras, extractors(), counts), height_m, config
-    )
+
+    def levelling_frames() -> Iterator[list[NDArray[np.bool_]] | None]:
+        for done, masks in enumerate(segmented_frames(videos, cameras, extractors(), counts)):
+            if level_progress is not None:
+                level_progress(done + 1, n_frames)
+            yield masks
+
+    levelling = level_cameras(cameras, levelling_frames(), height_m, config)
     log_levelling(levelling, f"camera [{cameras[0].table}]")
     t_seg = time.perf_counter() - t0
     tracker = SequenceTracker(levelling.cameras, height_m, config, rng)

@@ -49,12 +49,21 @@ def run(args: argparse.Namespace) -> int:
     try:
         check_height(args.height)
         cameras = load_calibration_file(args.calib)
-        bar = tqdm(total=0, unit="frame", disable=not sys.stderr.isatty(), desc="tracking")
+        bar = tqdm(total=0, unit="frame", disable=not sys.stderr.isatty(), desc="levelling")
 
-        def progress(done: int, total: int) -> None:
+        def level_progress(done: int, total: int) -> None:
             if total and bar.total != total:
                 bar.total = total
             bar.update(done - bar.n)
+
+        tracking = []
+
+        def progress(done: int, total: int) -> None:
+            if not tracking:  # the levelling pass is over: start again from 0
+                tracking.append(True)
+                bar.set_description("tracking", refresh=False)
+                bar.reset(total=total or None)
+            level_progress(done, total)
 
         result = analyze_videos(
             args.videos,
@@ -63,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
             fps=args.fps,
             backgrounds=args.background,
             progress=progress,
+            level_progress=level_progress,
             rng=np.random.default_rng(args.seed),
         )
     except AnalyzeError as exc:

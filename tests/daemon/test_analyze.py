@@ -235,3 +235,33 @@ def test_levelling_is_logged_and_a_far_off_floor_is_warned(caplog):
     assert "not levelled" in by_camera["camera [c]"].getMessage()
     assert "calibrate check" in by_camera["camera [c]"].getMessage()
     assert "camera [d]" not in by_camera  # nothing measured, nothing said
+
+
+def test_levelling_pass_and_tracking_report_progress(normative_side_scene):
+    """One camera: a segmenting pass levels it (reading no further than it needs), then
+    every frame is tracked; each pass reports its progress."""
+    from gaitwatch.daemon.offline import analyze_videos
+    from gaitwatch.tracker.ipf import IPFConfig
+    from gaitwatch.tracker.pipeline import TrackerConfig
+
+    paths, truth = normative_side_scene
+    cams = load_calibration_file(paths.calibration)
+    levelled: list[tuple[int, int]] = []
+    tracked: list[tuple[int, int]] = []
+    config = TrackerConfig(ipf=IPFConfig(M=9, interval_deg=20.0), floor_level_frames=20)
+    result = analyze_videos(
+        paths.videos,
+        cams,
+        truth["height_m"],
+        tracker_config=config,
+        rng=np.random.default_rng(0),
+        progress=lambda d, t: tracked.append((d, t)),
+        level_progress=lambda d, t: levelled.append((d, t)),
+    )
+    n = result["frames_read"]
+    assert [d for d, _ in tracked] == list(range(1, n + 1))
+    done = [d for d, _ in levelled]
+    assert done == list(range(1, len(done) + 1))
+    # 20 frames with a whole person were enough: the pass stopped short of the video's end
+    assert truth["lead_in_frames"] + 20 <= len(done) < n
+    assert {t for _, t in levelled} == {t for _, t in tracked}
