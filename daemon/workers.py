@@ -46,7 +46,6 @@ TRACKER_KEYS = (
     "leg_search",
     "ankle_search",
     "legs_swap",
-    "phase_race_frames",
     "walk_backward",
     "builds",
     "floor_level",

@@ -20,7 +20,6 @@ Recommended use::
 
 from __future__ import annotations
 
-import copy
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -137,13 +136,6 @@ class TrackerConfig:
     # back in one step: side-view error 0.081 -> 0.080 m over six trials x six
     # seeds (Parkinson and stroke 0.098 -> 0.094 m), for one likelihood a frame.
     legs_swap: bool = True
-    # One camera: after an initial search, race its particles with the legs
-    # exchanged for this many frames and go on with the better fit (`step`):
-    # the first frame of a side view cannot tell which leg is forward. Side
-    # view over six trials x six seeds 0.072 -> 0.070 m (frames spent out of
-    # phase 8.6 -> 7.4 %; 10 frames: 0.0705 m). Two views see the phase; the
-    # race there only added noise (0.0489 -> 0.0498 m), so it is not run.
-    phase_race_frames: int = 5
     # Frames the initial search waits for a camera to see the person whole.
     init_wait_frames: int = 3
     # The person's build (`build.BuildEstimate`): girth factors to choose
@@ -342,9 +334,6 @@ class SequenceTracker:
         self._path: deque[NDArray[np.float64]] = deque(maxlen=max(self.config.travel_window, 2))
         self.lost = True
         self.likelihood_evaluations = 0
-        self._rival: SequenceTracker | None = None
-        self._race_scores = [0.0, 0.0]
-        self._race_frames = 0
         self._build = BuildEstimate(
             height_m, self.config.builds, self.config.girth_frames, self.config.girth_start
         )
@@ -436,70 +425,7 @@ class SequenceTracker:
         return self._waited > self.config.init_wait_frames
 
     def step(self, masks: list[NDArray[np.bool_]]) -> FrameEstimate | None:
-        """One frame: the estimate, or None when no camera sees a person.
-
-        After an initial search with one camera, the search's particles with the
-        legs exchanged are tracked beside it for ``phase_race_frames`` frames
-        (`_race`), and the one that fits the silhouettes better goes on.
-        """
-        est = self._track(masks)
-        if self._rival is not None:
-            return self._race(masks, est)
-        if (
-            est is not None
-            and est.initialised
-            and self.config.phase_race_frames > 0
-            and len(self.cameras) == 1
-        ):
-            self._start_race(masks)
-        return est
-
-    def _start_race(self, masks: list[NDArray[np.bool_]]) -> None:
-        """A copy of this tracker whose particles have the legs exchanged, with its own noise.
-
-        Seen from the side, the first frame cannot tell which leg is forward:
-        a search that chose wrong keeps the model half a cycle out of phase
-        (the legs exchanged, each hip 0.17 m off in depth) until some later
-        frame flips it back.
-        """
-        rival = copy.deepcopy(self)
-        rival.rng = np.random.default_rng(self.rng.integers(2**63))
-        rival.ipf.rng = rival.rng
-        rival.likelihood_evaluations = 0
-        obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
-        Q = legs_exchanged(rival.model, rival.ipf.particles)
-        rival.ipf.initialise(Q, rival._weigh(obs, Q))
-        self._rival = rival
-        self._race_scores = [0.0, 0.0]
-        self._race_frames = 0
-
-    def _race(
-        self, masks: list[NDArray[np.bool_]], est: FrameEstimate | None
-    ) -> FrameEstimate | None:
-        """One race frame: both trackers step; the better fit so far is the frame's
-        estimate; on the last frame the rival, if it fits better, becomes this tracker."""
-        rival = self._rival
-        assert rival is not None
-        before = rival.likelihood_evaluations
-        other = rival._track(masks)
-        self.likelihood_evaluations += rival.likelihood_evaluations - before
-        if est is None or other is None or other.initialised:
-            self._rival = None  # the person was lost: the next search starts afresh
-            return est
-        self._race_scores[0] += est.overlap
-        self._race_scores[1] += other.overlap
-        self._race_frames += 1
-        rival_leads = self._race_scores[1] > self._race_scores[0]
-        if self._race_frames >= self.config.phase_race_frames:
-            self._rival = None
-            if rival_leads:
-                spent = self.likelihood_evaluations
-                self.__dict__.update(rival.__dict__)
-                self.likelihood_evaluations = spent
-        return other if rival_leads else est
-
-    def _track(self, masks: list[NDArray[np.bool_]]) -> FrameEstimate | None:
-        """`step` without the phase race."""
+        """One frame: the estimate, or None when no camera sees a person."""
         if len(masks) != len(self.cameras):
             raise ValueError(f"{len(masks)} masks for {len(self.cameras)} cameras")
         masks = [np.asarray(m, dtype=bool) for m in masks]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
-from gaitwatch.tracker.ipf import IPFConfig, legs_exchanged
+from gaitwatch.tracker.ipf import IPFConfig
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
 from gaitwatch.tracker.likelihood import mask_box
 from gaitwatch.tracker.normative_walk import angle_curve
@@ -361,50 +361,3 @@ def test_initial_search_waits_for_a_whole_silhouette() -> None:
     assert out[:5] == [None] * 5
     assert out[5] is not None and out[5].initialised
     assert all(e is not None and not e.initialised for e in out[6:])
-
-
-def _phase_errors(model: BodyModel, estimates: list, truth: np.ndarray) -> tuple[float, float]:  # type: ignore[type-arg]
-    """Mean lower-body error of the estimates with the true labels, and with the legs swapped."""
-    P = model.points(truth)
-    errs = [_lower_body_errors(e, p) for e, p in zip(estimates, P, strict=True)]
-    return float(np.mean([a for a, _ in errs])), float(np.mean([b for _, b in errs]))
-
-
-def test_phase_race_recovers_an_initial_search_with_the_legs_exchanged(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """An initial search forced half a cycle out of phase stays so without the race, and is
-    put right by racing its legs-exchanged twin for a few frames."""
-    model = BodyModel(HEIGHT)
-    cam = side_view()
-    walk = _walk(model, 12, x0=-0.5)
-    masks = _masks(model, cam, walk)
-    original = SequenceTracker._initialise
-
-    def wrong_phase(self: SequenceTracker, obs, origin) -> None:  # type: ignore[no-untyped-def]
-        original(self, obs, origin)
-        Q = legs_exchanged(self.model, self.ipf.particles)
-        self.ipf.initialise(Q, self._weigh(obs, Q))
-
-    monkeypatch.setattr(SequenceTracker, "_initialise", wrong_phase)
-    early = slice(1, 8)
-    results = {}
-    for frames in (0, 4):
-        # the per-frame legs exchange and leg search off: on the model's own
-        # rendering they put the phase right by themselves
-        cfg = TrackerConfig(
-            ipf=IPFConfig(M=27),
-            phase_race_frames=frames,
-            builds=(1.0,),
-            legs_swap=False,
-            leg_search=False,
-        )
-        tracker = SequenceTracker([cam], HEIGHT, cfg, np.random.default_rng(0))
-        estimates = [tracker.step([m]) for m in masks]
-        assert all(e is not None for e in estimates)
-        assert tracker._rival is None  # the race is over (or never began)
-        results[frames] = _phase_errors(model, estimates[early], walk[early])
-    # measured: 0.22 m with the true labels without the race, 0.04 m with it
-    assert results[0][0] > 0.15
-    true_labels, swapped = results[4]
-    assert true_labels < 0.08 and true_labels < swapped
