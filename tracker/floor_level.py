@@ -47,6 +47,17 @@ from gaitwatch.tracker.pipeline import (
 MIN_LEVEL_FRAMES = 10
 
 
+def near_foot_m(height_m: float) -> float:
+    """How far nearer the camera than the root the near foot stands: a hip half-width
+    (the feet are under the hips)."""
+    return BodyModel(height_m).shape.hip_half_width
+
+
+def rows_to_tilt_deg(camera: Camera, rows: float) -> float:
+    """The tilt error, in degrees, that moves the image by ``rows``."""
+    return float(np.degrees(np.arctan2(rows, camera.K[1, 1])))
+
+
 def floor_row_offset(
     camera: Camera,
     mask: NDArray[np.bool_],
@@ -153,25 +164,23 @@ def level_cameras(
     Only a lone camera is levelled, and only with ``config.floor_level``;
     ``mask_frames`` holds one list of masks per frame (None for a frame that
     could not be segmented). The person's height is the tracker's apparent
-    height, and the near foot is a hip half-width toward the camera (the
-    feet are under the hips).
+    height, and the near foot is `near_foot_m` toward the camera.
     """
     config = config or TrackerConfig()
     if len(cameras) != 1 or not config.floor_level:
         return Levelling(list(cameras))
-    near = BodyModel(height_m).shape.hip_half_width
     found = camera_row_offset(
         (m[0] for m in mask_frames if m is not None),
         cameras[0],
         config.apparent_height * height_m,
-        near,
+        near_foot_m(height_m),
         min_person_px=config.min_person_px,
         max_frames=config.floor_level_frames,
     )
     if found is None:
         return Levelling(list(cameras))
     offset, _ = found
-    tilt = float(np.degrees(np.arctan2(offset, cameras[0].K[1, 1])))
+    tilt = rows_to_tilt_deg(cameras[0], offset)
     if abs(tilt) > MAX_LEVEL_DEG:
         return Levelling(list(cameras), offset, tilt, applied=False)
     return Levelling([cameras[0].shifted_rows(offset)], offset, tilt, applied=True)

@@ -26,9 +26,13 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.floor_level import MIN_LEVEL_FRAMES, TILT_WARN_DEG, frame_row_offset
+from gaitwatch.tracker.floor_level import (
+    MIN_LEVEL_FRAMES,
+    frame_row_offset,
+    near_foot_m,
+    rows_to_tilt_deg,
+)
 from gaitwatch.tracker.silhouette import SegmentationParams, SilhouetteExtractor
 
 logger = logging.getLogger(__name__)
@@ -202,9 +206,6 @@ def person_masks(
         yield index, ext.apply(frame)
 
 
-FLOOR_TILT_WARN_DEG = TILT_WARN_DEG
-
-
 class FloorLine:
     """Where a walker of known height meets the floor, against the calibration's floor.
 
@@ -218,8 +219,7 @@ class FloorLine:
     def __init__(self, cam: Camera, height_m: float | None, skip: int = 10) -> None:
         self.cam = cam
         self.height_m = height_m
-        # the near foot is under the near hip, as the tracker's levelling has it
-        self.near_foot_m = BodyModel(height_m).shape.hip_half_width if height_m else 0.0
+        self.near_foot_m = near_foot_m(height_m) if height_m else 0.0  # as the tracker's
         self.skip = skip  # as `measure_height`: the background model is still learning
         self.offsets: list[float] = []
 
@@ -243,7 +243,7 @@ class FloorLine:
         if len(self.offsets) < MIN_LEVEL_FRAMES:
             return None
         rows = float(np.median(self.offsets))
-        return rows, float(np.degrees(np.arctan2(rows, self.cam.K[1, 1]))), len(self.offsets)
+        return rows, rows_to_tilt_deg(self.cam, rows), len(self.offsets)
 
 
 def measure_height(

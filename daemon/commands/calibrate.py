@@ -23,6 +23,7 @@ from gaitwatch.daemon.calibrate.board import (
 )
 from gaitwatch.daemon.calibrate.frames import FrameSource, SourceError, auto_step
 from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.floor_level import TILT_WARN_DEG
 
 logger = logging.getLogger(__name__)
 
@@ -376,10 +377,10 @@ def _print_floor_line(floor: check.FloorLine, n_cameras: int) -> None:
         f"{'below' if rows >= 0 else 'above'} where the calibration puts it "
         f"({degrees:+.2f} degrees of tilt, {n} frames)"
     )
-    if abs(degrees) > check.FLOOR_TILT_WARN_DEG:
+    if abs(degrees) > TILT_WARN_DEG:
         alone = "this camera alone is levelled by the tracker, but " if n_cameras == 1 else ""
         print(
-            f"  warning: {alone}a tilt error over {check.FLOOR_TILT_WARN_DEG} degrees sets "
+            f"  warning: {alone}a tilt error over {TILT_WARN_DEG} degrees sets "
             f"depths and step widths off: re-run `gaitwatch calibrate floor` with the board "
             f"flat on the floor"
         )
