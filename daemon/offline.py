@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.camera import CalibrationError, Camera, parse_calibration
 from gaitwatch.tracker.floor_level import MAX_LEVEL_DEG, TILT_WARN_DEG, Levelling, level_cameras
+from gaitwatch.tracker.hindsight import track_frames
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
 from gaitwatch.tracker.silhouette import SilhouetteExtractor
@@ -253,19 +254,32 @@ def analyze_videos(
     t_seg = time.perf_counter() - t0
     tracker = SequenceTracker(levelling.cameras, height_m, config, rng)
     tracked: list[TrackedFrame] = []
-    t_track = 0.0
-    frames = segmented_frames(videos, cameras, extractors(), counts)
+    segmenting = 0.0
+
+    def timed_frames() -> Iterator[list[NDArray[np.bool_]] | None]:
+        # decoding and segmenting happen in here, the tracking between the yields
+        nonlocal segmenting
+        frames = iter(segmented_frames(videos, cameras, extractors(), counts))
+        done = 0
+        while True:
+            t1 = time.perf_counter()
+            try:
+                masks = next(frames)
+            except StopIteration:
+                return
+            finally:
+                segmenting += time.perf_counter() - t1
+            yield masks
+            done += 1
+            if progress is not None:
+                progress(done, n_frames)
+
     t0 = time.perf_counter()
-    for index, masks in enumerate(frames):
-        t1 = time.perf_counter()
-        est = tracker.step(masks) if masks is not None else None
-        t_seg += t1 - t0
-        t0 = time.perf_counter()
-        t_track += t0 - t1
+    for index, est in enumerate(track_frames(tracker, timed_frames())):
         if est is not None:
             tracked.append(TrackedFrame(index, est))
-        if progress is not None:
-            progress(index + 1, n_frames)
+    t_track = time.perf_counter() - t0 - segmenting
+    t_seg += segmenting
     if timings is not None:
         timings.update(
             segment_s=t_seg, track_s=t_track, likelihoods=float(tracker.likelihood_evaluations)

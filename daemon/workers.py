@@ -49,6 +49,7 @@ TRACKER_KEYS = (
     "walk_backward",
     "builds",
     "floor_level",
+    "retrack_frames",
 )
 IPF_KEYS = ("M", "interval_deg", "grid_points", "noise_per", "grounded")
 
@@ -152,6 +153,7 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     from gaitwatch.daemon.offline import log_levelling
     from gaitwatch.tracker.floor_level import level_cameras
     from gaitwatch.tracker.gait import analyze_gait
+    from gaitwatch.tracker.hindsight import track_frames
     from gaitwatch.tracker.joints import JOINTS
     from gaitwatch.tracker.pipeline import SequenceTracker
 
@@ -167,8 +169,8 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     points = {name: np.full((T, 3), np.nan) for name in JOINTS}
     weights = np.zeros(T)
     overlaps = []
-    for i in range(T):
-        est = tracker.step(episode.unpack(i))
+    estimates = track_frames(tracker, (episode.unpack(i) for i in range(T)))
+    for i, est in enumerate(estimates):
         if est is None:
             continue
         for name in JOINTS:

@@ -11,7 +11,8 @@ then on each frame is one IPF iteration. The origin's displacement between
 frames recentres the root before prediction; it is a measurement, not a
 motion model, so any gait (or none) can be followed.
 
-Recommended use::
+Recommended use (`hindsight.track_frames` drives `step` and re-tracks each
+stretch's opening frames backwards; `track_sequence` does both for a list)::
 
     tracker = SequenceTracker(cameras, height_m=1.72, rng=np.random.default_rng(0))
     for masks in frames:
@@ -145,6 +146,10 @@ class TrackerConfig:
     builds: tuple[float, ...] = BUILDS
     girth_frames: int = 5
     girth_start: int = 15
+    # The first frames of each tracked stretch, tracked again backwards by the
+    # settled tracker (`hindsight.track_frames`; 0 turns it off): side-view
+    # error 0.0718 -> 0.0607 m over six trials x six seeds.
+    retrack_frames: int = 30
 
 
 @dataclass(frozen=True)
@@ -504,18 +509,21 @@ def track_sequence(
     rng: np.random.Generator | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[FrameEstimate | None]:
-    """Track a whole sequence; ``progress(i)`` is called after each frame.
+    """Track a whole sequence; ``progress(i)`` is called after each frame's estimate.
 
-    A lone camera is first levelled on the whole sequence (`floor_level.level_cameras`).
+    A lone camera is first levelled on the whole sequence
+    (`floor_level.level_cameras`); each stretch's opening frames are tracked
+    again backwards (`hindsight.track_frames`).
     """
-    from gaitwatch.tracker.floor_level import level_cameras  # it builds on this module
+    from gaitwatch.tracker.floor_level import level_cameras  # they build on this module
+    from gaitwatch.tracker.hindsight import track_frames
 
     frames = list(mask_frames)
     cameras = level_cameras(cameras, frames, height_m, config).cameras
     tracker = SequenceTracker(cameras, height_m, config, rng)
     out: list[FrameEstimate | None] = []
-    for i, masks in enumerate(frames):
-        out.append(tracker.step(masks))
+    for i, est in enumerate(track_frames(tracker, frames)):
+        out.append(est)
         if progress is not None:
             progress(i)
     return out

@@ -1,0 +1,105 @@
+"""The opening frames of each tracked stretch, tracked again backwards once the tracker has settled.
+
+The frames right after an initial search are the tracker's worst. The grid
+search fits one silhouette with the average build, a heading the legs leave
+ambiguous and, seen side-on, a guess at which leg is forward (a side view's
+silhouette is the same with the near or the far leg ahead). Over the next
+frames the build is chosen (`build.BuildEstimate`), the heading pull finds
+the walk's axis, the depth cues settle, and the model falls into phase as
+the legs cross. None of this is a motion model: the paper's IPF has none,
+so it can be run backwards in time as well as forwards.
+
+`track_frames` therefore holds back the estimates of the first
+``retrack_frames`` frames of each stretch (from an initial search to the
+window's end, the person's loss or the end of the input). Then a copy of
+the settled tracker tracks those frames again from the last one back to the
+first, and its estimates replace the forward ones. The copy's heading pull is
+off: backwards the person walks away from their heading, and the heading is
+settled by then.
+
+Over six mocap trials x six seeds seen side-on (a 0.5 degree / 10 mm
+calibration error, noise, a shadow), re-tracking 30 frames took the
+lower-body error from 0.0718 to 0.0607 m: 15 frames gave 0.0641, 20 gave
+0.0632, and 45 or the whole walk about 0.063. Out-of-phase frames, where
+labelling by legs and by hips disagree, mostly lie in the opening. The
+cost is ``retrack_frames`` more tracked frames per stretch.
+
+The masks held meanwhile stay in memory, like every other image here.
+
+Recommended use::
+
+    tracker = SequenceTracker(cameras, height_m=1.72)
+    for est in track_frames(tracker, frames):   # one FrameEstimate | None per frame
+        ...
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections.abc import Iterable, Iterator
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker
+
+Masks = list[NDArray[np.bool_]]
+
+
+def track_frames(
+    tracker: SequenceTracker, frames: Iterable[Masks | None]
+) -> Iterator[FrameEstimate | None]:
+    """One estimate per frame of ``frames``, in order (None: no person, or no frame).
+
+    A None in ``frames`` (a frame that could not be read) is skipped by the
+    tracker and yields None. Estimates come out up to
+    ``tracker.config.retrack_frames`` frames after their frame was given.
+    """
+    window = tracker.config.retrack_frames
+    held: list[tuple[Masks | None, FrameEstimate | None]] = []
+    for masks in frames:
+        est = tracker.step(masks) if masks is not None else None
+        if held and est is None and tracker.lost:
+            # the stretch ended: its state is still that of its last tracked frame
+            yield from retrack_backwards(tracker, held)
+            held = []
+        if window > 0 and (held or (est is not None and est.initialised)):
+            held.append((masks, est))
+            if len(held) > window:
+                yield from retrack_backwards(tracker, held)
+                held = []
+            continue
+        yield est
+    if held:
+        yield from retrack_backwards(tracker, held)
+
+
+def retrack_backwards(
+    tracker: SequenceTracker, held: list[tuple[Masks | None, FrameEstimate | None]]
+) -> list[FrameEstimate | None]:
+    """The held frames' estimates, those before the last tracked one tracked again backwards.
+
+    ``tracker`` must stand at the last tracked frame of ``held``; it is not
+    changed, but for its count of likelihood evaluations. Should the copy
+    lose the person, the frames before keep their forward estimates.
+    """
+    out = [est for _, est in held]
+    last = max((i for i, est in enumerate(out) if est is not None), default=None)
+    if last is None or last == 0:
+        return out
+    back = copy.deepcopy(tracker)
+    back.config = dataclasses.replace(back.config, heading_pull=0.0)
+    back._path.clear()
+    back.lost = False  # a stretch that ended by a loss is re-tracked from its last frame
+    counted = back.likelihood_evaluations
+    for i in range(last - 1, -1, -1):
+        masks, forward = held[i]
+        if masks is None:
+            continue
+        est = back.step(masks)
+        if est is None:
+            break
+        out[i] = dataclasses.replace(est, initialised=forward is not None and forward.initialised)
+    tracker.likelihood_evaluations += back.likelihood_evaluations - counted
+    return out
