@@ -17,6 +17,15 @@ first, and its estimates replace the forward ones. The copy's heading pull is
 off: backwards the person walks away from their heading, and the heading is
 settled by then.
 
+Where a frame's forward and backward estimates agree (every lower-body
+joint within `AGREE_M`), the mean of the two poses is kept instead. With no
+motion model each pass lags the fastest joints in its own direction of
+time: a knee that swings 12-15 degrees a frame is caught late forwards and
+early backwards. The backward estimates alone moved the opening's toe-offs
+6 ms earlier, and double support read 1.3 points lower (-2.5 against the
+mocap's own, within 5 points on 56 of 72 runs instead of 61); the mean
+cancels that lag where both passes hold the same pose.
+
 Over six mocap trials x six seeds seen side-on (a 0.5 degree / 10 mm
 calibration error, noise, a shadow), re-tracking 30 frames took the
 lower-body error from 0.0718 to 0.0607 m: 15 frames gave 0.0641, 20 gave
@@ -42,9 +51,15 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 from numpy.typing import NDArray
 
+from gaitwatch.tracker.joints import JOINTS, LOWER_BODY
+from gaitwatch.tracker.likelihood import FrameObservation
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker
 
 Masks = list[NDArray[np.bool_]]
+
+# Forward and backward estimates of a frame this close on every lower-body
+# joint track the same pose, each lagging its own way (see the module's doc).
+AGREE_M = 0.10
 
 
 def track_frames(
@@ -100,6 +115,32 @@ def retrack_backwards(
         est = back.step(masks)
         if est is None:
             break
+        if forward is not None and agree(forward, est):
+            est = blend(back, masks, forward, est)
         out[i] = dataclasses.replace(est, initialised=forward is not None and forward.initialised)
     tracker.likelihood_evaluations += back.likelihood_evaluations - counted
     return out
+
+
+def agree(a: FrameEstimate, b: FrameEstimate, within_m: float = AGREE_M) -> bool:
+    """Whether two estimates put every lower-body joint within ``within_m`` of each other."""
+    return all(np.linalg.norm(a.points[n] - b.points[n]) < within_m for n in LOWER_BODY)
+
+
+def blend(
+    tracker: SequenceTracker, masks: Masks, forward: FrameEstimate, backward: FrameEstimate
+) -> FrameEstimate:
+    """The mean pose of a frame's forward and backward estimates, grounded and weighed anew."""
+    q = forward.dof + 0.5 * (backward.dof - forward.dof)
+    turn = (backward.dof[3] - forward.dof[3] + 180.0) % 360.0 - 180.0
+    q[3] = forward.dof[3] + 0.5 * turn  # the heading's mean the short way round
+    model = tracker.model
+    Q = model.ground(model.clamp(q[None, :]))
+    obs = FrameObservation.from_masks(masks, tracker.cameras, tracker.config.target_px)
+    P = model.points(Q)[0]
+    return FrameEstimate(
+        points={name: P[i] for i, name in enumerate(JOINTS)},
+        dof=Q[0],
+        weight=float(tracker._weigh(obs, Q)[0]),
+        overlap=float(obs.overlap(model, Q)[0]),
+    )

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
-from gaitwatch.tracker.hindsight import track_frames
+from gaitwatch.tracker.hindsight import agree, blend, track_frames
 from gaitwatch.tracker.ipf import IPFConfig
-from gaitwatch.tracker.joints import JOINT_INDEX, LOWER_BODY, mirror_name
+from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
+from gaitwatch.tracker.likelihood import FrameObservation
 from gaitwatch.tracker.normative_walk import angle_curve
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
 from gaitwatch.tracker.render import project_capsules, render_mask
@@ -140,3 +141,45 @@ def test_the_opening_is_tracked_no_worse_than_forward(runs: Runs) -> None:
     forward = np.mean([_error(runs.forward[i], runs.truth[i]) for i in opening])  # type: ignore[arg-type]
     hindsight = np.mean([_error(runs.hindsight[i], runs.truth[i]) for i in opening])  # type: ignore[arg-type]
     assert hindsight <= forward + 0.01, (hindsight, forward)
+
+
+def _estimate(model: BodyModel, q: np.ndarray) -> FrameEstimate:
+    P = model.points(q[None, :])[0]
+    return FrameEstimate({n: P[i] for i, n in enumerate(JOINTS)}, q, weight=0.0, overlap=0.0)
+
+
+def test_estimates_agree_only_with_every_lower_body_joint_close() -> None:
+    model = BodyModel(HEIGHT)
+    q = model.ground(model.neutral(0.0, 3.0, 0.0)[None, :])[0]
+    a = _estimate(model, q)
+    near = _estimate(model, q + np.eye(31)[0] * 0.09)  # the whole body 9 cm along x
+    far = _estimate(model, q + np.eye(31)[0] * 0.11)
+    assert agree(a, near) and not agree(a, far)
+    knee = q.copy()
+    knee[D["r_knee_flexion"]] += 25.0  # one ankle moves ~0.2 m, the rest stays
+    assert not agree(a, _estimate(model, knee))
+
+
+def test_blend_takes_the_mean_pose_and_weighs_it_on_the_frame() -> None:
+    """A knee caught 6 degrees late forwards and 6 early backwards: the mean is the true pose."""
+    cam = side_view()
+    tracker = SequenceTracker([cam], HEIGHT, CONFIG)
+    model = tracker.model
+    q = _walk(model, 1, 0.0, 0.3)[0]
+    q[3] = 179.0  # facing -x: the two headings below straddle the wrap
+    q = model.ground(q[None, :])[0]
+    A, B, rA, rB = model.capsules(q[None, :])
+    mask = render_mask(*project_capsules(cam, A, B, rA, rB), cam.size)
+    late, early = q.copy(), q.copy()
+    late[D["l_knee_flexion"]] -= 6.0
+    early[D["l_knee_flexion"]] += 6.0
+    late[3], early[3] = 177.0, -179.0  # 178 the short way round, not -1
+    est = blend(tracker, [mask], _estimate(model, late), _estimate(model, early))
+    assert est.dof[D["l_knee_flexion"]] == pytest.approx(q[D["l_knee_flexion"]])
+    assert est.dof[3] == pytest.approx(179.0)
+    lowest = min(est.points[n][2] for n in ("l_heel", "r_heel", "l_toe", "r_toe"))
+    assert lowest == pytest.approx(0.0, abs=1e-9)  # grounded anew
+    obs = FrameObservation.from_masks([mask], [cam], CONFIG.target_px)
+    w_late, w_early = obs.weights(model, np.stack([late, early]))
+    assert est.weight > max(w_late, w_early)
+    assert 0.0 < est.overlap <= 1.0 and not est.initialised
