@@ -22,16 +22,17 @@ joint within `AGREE_M`), the mean of the two poses is kept instead. With no
 motion model each pass lags the fastest joints in its own direction of
 time: a knee that swings 12-15 degrees a frame is caught late forwards and
 early backwards. The backward estimates alone moved the opening's toe-offs
-6 ms earlier, and double support read 1.3 points lower (-2.5 against the
-mocap's own, within 5 points on 56 of 72 runs instead of 61); the mean
-cancels that lag where both passes hold the same pose.
+6 ms earlier, and double support read 1.3 points lower (within 5 points of
+the mocap's own on 56 of 72 runs, forward alone 61); with the mean, 62.
 
-Over six mocap trials x six seeds seen side-on (a 0.5 degree / 10 mm
-calibration error, noise, a shadow), re-tracking 30 frames took the
-lower-body error from 0.0718 to 0.0607 m: 15 frames gave 0.0641, 20 gave
-0.0632, and 45 or the whole walk about 0.063. Out-of-phase frames, where
-labelling by legs and by hips disagree, mostly lie in the opening. The
-cost is ``retrack_frames`` more tracked frames per stretch.
+Over six mocap trials seen side-on (a 0.5 degree / 10 mm calibration
+error, noise, a shadow), twelve seeds each, the lower-body error went from
+0.0713 to 0.0595 m, and the frames with the legs exchanged (the swapped
+labelling fits better) from 7.5 % to 2.7 %; with two views, six seeds, 0.0489 to
+0.0451 m. Re-tracking 15 frames gave 0.064 m on six seeds, 20 gave 0.063,
+30 0.061 and 45 or the whole walk about 0.063 (before the blend). The cost
+is up to ``retrack_frames`` more tracked frames per stretch: on the 46
+frames of `gaitwatch bench`'s walk, 9194 -> 14148 likelihoods a frame.
 
 The masks held meanwhile stay in memory, like every other image here.
 

@@ -148,7 +148,8 @@ class TrackerConfig:
     girth_start: int = 15
     # The first frames of each tracked stretch, tracked again backwards by the
     # settled tracker (`hindsight.track_frames`; 0 turns it off): side-view
-    # error 0.0718 -> 0.0607 m over six trials x six seeds.
+    # error 0.0713 -> 0.0595 m over six trials x twelve seeds, two views
+    # 0.0489 -> 0.0451 m (six seeds).
     retrack_frames: int = 30
 
 
