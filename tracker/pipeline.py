@@ -152,6 +152,11 @@ class TrackerConfig:
     # 0.0489 -> 0.0451 m (six seeds).
     retrack_frames: int = 30
 
+    def __post_init__(self) -> None:
+        frames = self.retrack_frames
+        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 0:
+            raise ValueError(f"retrack_frames={frames!r}: expected a whole number of frames >= 0")
+
 
 @dataclass(frozen=True)
 class FrameEstimate:

@@ -181,6 +181,10 @@ def test_tracker_config_starts_from_the_tracker_defaults() -> None:
     assert tuned.refine_M == 0 and not tuned.leg_search
     with pytest.raises(ValueError, match="unknown key"):
         tracker_config({"particles": 100})
+    assert tracker_config({"retrack_frames": 0}).retrack_frames == 0
+    for bad in (-1, 2.5, "30"):
+        with pytest.raises(ValueError, match="retrack_frames"):
+            tracker_config({"retrack_frames": bad})
 
 
 def test_warm_up_tracks_a_rendered_figure_where_the_camera_sees_the_floor() -> None:
