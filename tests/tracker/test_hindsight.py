@@ -12,10 +12,10 @@ from gaitwatch.tracker.hindsight import agree, blend, track_frames
 from gaitwatch.tracker.ipf import IPFConfig
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
 from gaitwatch.tracker.likelihood import FrameObservation
-from gaitwatch.tracker.normative_walk import angle_curve
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
 from gaitwatch.tracker.render import project_capsules, render_mask
 from gaitwatch.tracker.scene_setups import side_view
+from tests.utils.model_walk import model_walk
 
 D = DOF_INDEX
 HEIGHT = 1.72
@@ -28,16 +28,7 @@ CONFIG = TrackerConfig(ipf=IPFConfig(M=27), retrack_frames=WINDOW)
 
 
 def _walk(model: BodyModel, n: int, x0: float, t0: float) -> np.ndarray:
-    """(n, 31) configurations of a 0.9 m/s walk along +x on the normative curves."""
-    t = t0 + np.arange(n) / FPS
-    phase = (t * 90.0 / 120.0) % 1.0
-    Q = np.repeat(model.neutral(0.0, 0.0, 0.0)[None, :], n, axis=0)
-    Q[:, 0] = x0 + 0.9 * (t - t0)
-    for side, offset in (("l", 0.0), ("r", 0.5)):
-        p = (phase + offset) % 1.0
-        for joint in ("hip", "knee", "ankle"):
-            Q[:, D[f"{side}_{joint}_flexion"]] = angle_curve(joint, p)
-    return model.ground(model.clamp(Q))
+    return model_walk(model, n, x0, t0, FPS)
 
 
 @dataclass

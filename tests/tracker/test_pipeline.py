@@ -11,7 +11,6 @@ from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.ipf import IPFConfig
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
 from gaitwatch.tracker.likelihood import mask_box
-from gaitwatch.tracker.normative_walk import angle_curve
 from gaitwatch.tracker.pipeline import (
     FrameEstimate,
     SequenceTracker,
@@ -25,6 +24,7 @@ from gaitwatch.tracker.pipeline import (
 )
 from gaitwatch.tracker.render import project_capsules, render_mask
 from gaitwatch.tracker.scene_setups import side_view, two_views
+from tests.utils.model_walk import model_walk
 
 D = DOF_INDEX
 LB = [JOINT_INDEX[n] for n in LOWER_BODY]
@@ -37,23 +37,8 @@ REENTRY_FRAMES = 6
 
 
 def _walk(model: BodyModel, n: int, x0: float, t0: float = 0.0) -> np.ndarray:
-    """(n, 31) configurations of a slow walk along +x (0.9 m/s, 90 steps/min) at 20 fps.
-
-    Hips, knees and ankles follow the normative curves of
-    `gaitwatch.tracker.normative_walk.angle_curve` (right leg half a cycle
-    behind), arms swing in antiphase, the lowest foot point is on the floor.
-    """
-    t = t0 + np.arange(n) / FPS
-    phase = (t * 90.0 / 120.0) % 1.0
-    Q = np.repeat(model.neutral(0.0, 0.0, 0.0)[None, :], n, axis=0)
-    Q[:, 0] = x0 + 0.9 * (t - t0)
-    for side, offset in (("l", 0.0), ("r", 0.5)):
-        p = (phase + offset) % 1.0
-        Q[:, D[f"{side}_hip_flexion"]] = angle_curve("hip", p)
-        Q[:, D[f"{side}_knee_flexion"]] = angle_curve("knee", p)
-        Q[:, D[f"{side}_ankle_flexion"]] = angle_curve("ankle", p)
-        Q[:, D[f"{side}_shoulder_flexion"]] = -15.0 * np.cos(2 * np.pi * p)
-    return model.ground(model.clamp(Q))
+    """(n, 31) configurations of a slow walk along +x (0.9 m/s, 90 steps/min) at 20 fps."""
+    return model_walk(model, n, x0, t0, FPS)
 
 
 def _masks(model: BodyModel, cam, Q: np.ndarray) -> list[np.ndarray]:  # type: ignore[no-untyped-def]
