@@ -34,7 +34,8 @@ labelling fits better) from 7.5 % to 2.7 %; with two views, six seeds, 0.0489 to
 is up to ``retrack_frames`` more tracked frames per stretch: on the 46
 frames of `gaitwatch bench`'s walk, 9194 -> 14148 likelihoods a frame.
 
-The masks held meanwhile stay in memory, like every other image here.
+The masks held meanwhile stay in memory (`HeldFrame`, bit-packed), like
+every other image here.
 
 Recommended use::
 
@@ -48,6 +49,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,6 +65,34 @@ Masks = list[NDArray[np.bool_]]
 AGREE_M = 0.10
 
 
+@dataclass(frozen=True)
+class HeldFrame:
+    """A frame held back for the backward pass: its silhouettes bit-packed, its forward estimate.
+
+    Packed, the window's masks take an eighth of the memory (a 640x480 view's
+    30 frames: 1.2 MB instead of 9.2 MB).
+    """
+
+    packed: tuple[NDArray[np.uint8], ...] | None  # None: the frame could not be read
+    shapes: tuple[tuple[int, int], ...]
+    forward: FrameEstimate | None
+
+    @classmethod
+    def hold(cls, masks: Masks | None, forward: FrameEstimate | None) -> HeldFrame:
+        if masks is None:
+            return cls(None, (), forward)
+        packed = tuple(np.packbits(np.asarray(m, dtype=bool)) for m in masks)
+        return cls(packed, tuple(np.shape(m) for m in masks), forward)  # type: ignore[misc]
+
+    def masks(self) -> Masks | None:
+        if self.packed is None:
+            return None
+        return [
+            np.unpackbits(bits, count=h * w).reshape(h, w).astype(bool)
+            for bits, (h, w) in zip(self.packed, self.shapes, strict=True)
+        ]
+
+
 def track_frames(
     tracker: SequenceTracker, frames: Iterable[Masks | None]
 ) -> Iterator[FrameEstimate | None]:
@@ -73,7 +103,7 @@ def track_frames(
     ``tracker.config.retrack_frames`` frames after their frame was given.
     """
     window = tracker.config.retrack_frames
-    held: list[tuple[Masks | None, FrameEstimate | None]] = []
+    held: list[HeldFrame] = []
     for masks in frames:
         est = tracker.step(masks) if masks is not None else None
         if held and est is None and tracker.lost:
@@ -81,7 +111,7 @@ def track_frames(
             yield from retrack_backwards(tracker, held)
             held = []
         if window > 0 and (held or (est is not None and est.initialised)):
-            held.append((masks, est))
+            held.append(HeldFrame.hold(masks, est))
             if len(held) > window:
                 yield from retrack_backwards(tracker, held)
                 held = []
@@ -92,7 +122,7 @@ def track_frames(
 
 
 def retrack_backwards(
-    tracker: SequenceTracker, held: list[tuple[Masks | None, FrameEstimate | None]]
+    tracker: SequenceTracker, held: list[HeldFrame]
 ) -> list[FrameEstimate | None]:
     """The held frames' estimates, those before the last tracked one tracked again backwards.
 
@@ -100,7 +130,7 @@ def retrack_backwards(
     changed, but for its count of likelihood evaluations. Should the copy
     lose the person, the frames before keep their forward estimates.
     """
-    out = [est for _, est in held]
+    out = [frame.forward for frame in held]
     last = max((i for i, est in enumerate(out) if est is not None), default=None)
     if last is None or last == 0:
         return out
@@ -110,7 +140,7 @@ def retrack_backwards(
     back.lost = False  # a stretch that ended by a loss is re-tracked from its last frame
     counted = back.likelihood_evaluations
     for i in range(last - 1, -1, -1):
-        masks, forward = held[i]
+        masks, forward = held[i].masks(), held[i].forward
         if masks is None:
             continue
         est = back.step(masks)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
-from gaitwatch.tracker.hindsight import agree, blend, track_frames
+from gaitwatch.tracker.hindsight import HeldFrame, agree, blend, track_frames
 from gaitwatch.tracker.ipf import IPFConfig
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
 from gaitwatch.tracker.likelihood import FrameObservation
@@ -174,3 +174,16 @@ def test_blend_takes_the_mean_pose_and_weighs_it_on_the_frame() -> None:
     w_late, w_early = obs.weights(model, np.stack([late, early]))
     assert est.weight > max(w_late, w_early)
     assert 0.0 < est.overlap <= 1.0 and not est.initialised
+
+
+def test_held_frames_give_back_their_masks_bit_for_bit() -> None:
+    rng = np.random.default_rng(0)
+    masks = [rng.random((5, 7)) > 0.5, rng.random((3, 11)) > 0.3]  # sizes not multiples of 8
+    held = HeldFrame.hold(masks, None)
+    assert sum(b.nbytes for b in held.packed) == 5 + 5  # type: ignore[union-attr]
+    back = held.masks()
+    assert back is not None and len(back) == 2
+    for a, b in zip(masks, back, strict=True):
+        assert b.dtype == bool
+        np.testing.assert_array_equal(a, b)
+    assert HeldFrame.hold(None, None).masks() is None
