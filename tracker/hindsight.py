@@ -46,7 +46,6 @@ Recommended use::
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -55,7 +54,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.joints import JOINTS, LOWER_BODY
-from gaitwatch.tracker.likelihood import FrameObservation
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker
 
 Masks = list[NDArray[np.bool_]]
@@ -134,10 +132,7 @@ def retrack_backwards(
     last = max((i for i, est in enumerate(out) if est is not None), default=None)
     if last is None or last == 0:
         return out
-    back = copy.deepcopy(tracker)
-    back.config = dataclasses.replace(back.config, heading_pull=0.0)
-    back._path.clear()
-    back.lost = False  # a stretch that ended by a loss is re-tracked from its last frame
+    back = tracker.backward_copy()
     counted = back.likelihood_evaluations
     for i in range(last - 1, -1, -1):
         masks, forward = held[i].masks(), held[i].forward
@@ -167,11 +162,11 @@ def blend(
     q[3] = forward.dof[3] + 0.5 * turn  # the heading's mean the short way round
     model = tracker.model
     Q = model.ground(model.clamp(q[None, :]))
-    obs = FrameObservation.from_masks(masks, tracker.cameras, tracker.config.target_px)
+    weight, overlap = tracker.weigh_frame(masks, Q)
     P = model.points(Q)[0]
     return FrameEstimate(
         points={name: P[i] for i, name in enumerate(JOINTS)},
         dof=Q[0],
-        weight=float(tracker._weigh(obs, Q)[0]),
-        overlap=float(obs.overlap(model, Q)[0]),
+        weight=float(weight[0]),
+        overlap=float(overlap[0]),
     )

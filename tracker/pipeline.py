@@ -21,9 +21,10 @@ stretch's opening frames backwards; `track_sequence` does both for a list)::
 
 from __future__ import annotations
 
+import copy
 from collections import deque
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -352,6 +353,26 @@ class SequenceTracker:
     def _weigh(self, obs: FrameObservation, Q: NDArray[np.float64]) -> NDArray[np.float64]:
         self.likelihood_evaluations += Q.shape[0]
         return obs.weights(self.model, Q)
+
+    def weigh_frame(
+        self, masks: list[NDArray[np.bool_]], Q: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The paper's weight and the overlap of configurations (N, 31) on a frame's silhouettes."""
+        obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
+        return self._weigh(obs, Q), obs.overlap(self.model, Q)
+
+    def backward_copy(self) -> SequenceTracker:
+        """A copy that goes on tracking from this frame into the past (`hindsight`).
+
+        Its heading pull is off: backwards the person walks away from their
+        heading, which has settled by then. A tracker that has just lost the
+        person resumes from its last tracked frame.
+        """
+        back = copy.deepcopy(self)
+        back.config = replace(back.config, heading_pull=0.0)
+        back._path.clear()
+        back.lost = False
+        return back
 
     def _initialise(self, obs: FrameObservation, origin: NDArray[np.float64]) -> None:
         Q0 = initial_grid(self.model, origin)

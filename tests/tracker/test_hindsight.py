@@ -187,3 +187,25 @@ def test_held_frames_give_back_their_masks_bit_for_bit() -> None:
         assert b.dtype == bool
         np.testing.assert_array_equal(a, b)
     assert HeldFrame.hold(None, None).masks() is None
+
+
+def test_backward_copy_is_independent_and_resumes_a_lost_tracker() -> None:
+    cam = side_view()
+    tracker = SequenceTracker([cam], HEIGHT, CONFIG, np.random.default_rng(0))
+    model = tracker.model
+    Q = _walk(model, 3, 0.0, 0.0)
+    A, B, rA, rB = model.capsules(Q)
+    a, b, ra, rb = project_capsules(cam, A, B, rA, rB)
+    masks = [[render_mask(a, b, ra, rb, cam.size, n=i)] for i in range(3)]
+    for m in masks[:2]:
+        tracker.step(m)
+    tracker.step([np.zeros((cam.size[1], cam.size[0]), bool)])  # the person is lost
+    assert tracker.lost
+    back = tracker.backward_copy()
+    assert not back.lost and back.config.heading_pull == 0.0
+    assert tracker.config.heading_pull == CONFIG.heading_pull
+    before = tracker.ipf.estimate.copy()
+    est = back.step(masks[0])
+    assert est is not None and not est.initialised  # tracked on, not searched anew
+    np.testing.assert_array_equal(tracker.ipf.estimate, before)
+    assert tracker.lost
