@@ -115,7 +115,9 @@ def test_walk_is_tracked_with_bounded_error(tracked: Tracked) -> None:
 @pytest.mark.xfail(
     reason="with M = 27 the first frame's grid search can lock onto swapped legs or a wrong "
     "heading on the tracker's own rendering, and the knees lag their swing: 0.16 m with "
-    "the paper's 10-degree interval (open work of the tracker issue)",
+    "the paper's 10-degree interval, stepped frame by frame; the product's defaults with "
+    "the hindsight pass read 0.053-0.081 m on these 20 frames (seeds 0-7), all of them "
+    "the opening of a stretch",
     strict=True,
 )
 def test_walk_rendered_from_the_model_is_tracked_within_5cm(tracked: Tracked) -> None:
