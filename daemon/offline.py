@@ -25,6 +25,7 @@ from gaitwatch.tracker.hindsight import track_frames
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
 from gaitwatch.tracker.silhouette import SilhouetteExtractor
+from gaitwatch.tracker.view_check import VIEWS_APART_M, ViewAgreement
 
 logger = logging.getLogger(__name__)
 
@@ -162,6 +163,19 @@ def log_levelling(levelling: Levelling, what: str) -> None:
         logger.info("%s: camera rows levelled by %+.1f to the floor", what, rows)
 
 
+def log_view_agreement(check: ViewAgreement, what: str, hint: str) -> None:
+    """Warn when the cameras put the person's feet `view_check.VIEWS_APART_M` or more apart."""
+    apart = check.median_apart_m()
+    if apart is None or apart <= VIEWS_APART_M:
+        return
+    tables = ", ".join(f"[{cam.table}]" for cam in check.cameras)
+    logger.warning(
+        "%s: the cameras %s put the person's feet %.2f m apart (median of %d frames; in "
+        "agreement they are 0.2-0.3 m apart): %s",
+        what, tables, apart, len(check.apart), hint,
+    )  # fmt: skip
+
+
 def segmented_frames(
     videos: Sequence[Path],
     cameras: list[Camera],
@@ -255,6 +269,7 @@ def analyze_videos(
     tracker = SequenceTracker(levelling.cameras, height_m, config, rng)
     tracked: list[TrackedFrame] = []
     segmenting = 0.0
+    agreement = ViewAgreement(cameras, config.min_person_px)
 
     def timed_frames() -> Iterator[list[NDArray[np.bool_]] | None]:
         # decoding and segmenting happen in here, the tracking between the yields
@@ -269,6 +284,7 @@ def analyze_videos(
                 return
             finally:
                 segmenting += time.perf_counter() - t1
+            agreement.observe(masks)
             yield masks
             done += 1
             if progress is not None:
@@ -279,6 +295,10 @@ def analyze_videos(
         if est is not None:
             tracked.append(TrackedFrame(index, est))
     t_track = time.perf_counter() - t0 - segmenting
+    order = ", ".join(f"[{cam.table}]" for cam in cameras)
+    log_view_agreement(
+        agreement, "analyze", f"are the videos given in the calibration's order ({order})?"
+    )
     t_seg += segmenting
     if timings is not None:
         timings.update(

@@ -22,7 +22,7 @@ import multiprocessing as mp
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field, is_dataclass, replace
 from multiprocessing.connection import Connection, wait
 from typing import Any
@@ -150,12 +150,13 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
 
     Returns ``{"gait", "steps", "strides", "quality", "frames_tracked"}``.
     """
-    from gaitwatch.daemon.offline import log_levelling
+    from gaitwatch.daemon.offline import log_levelling, log_view_agreement
     from gaitwatch.tracker.floor_level import level_cameras
     from gaitwatch.tracker.gait import analyze_gait
     from gaitwatch.tracker.hindsight import track_frames
     from gaitwatch.tracker.joints import JOINTS
     from gaitwatch.tracker.pipeline import SequenceTracker
+    from gaitwatch.tracker.view_check import ViewAgreement
 
     started = time.monotonic()
     rng = np.random.default_rng([ctx.seed, episode.id])
@@ -169,7 +170,15 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     points = {name: np.full((T, 3), np.nan) for name in JOINTS}
     weights = np.zeros(T)
     overlaps = []
-    estimates = track_frames(tracker, (episode.unpack(i) for i in range(T)))
+    agreement = ViewAgreement(levelling.cameras, config.min_person_px)
+
+    def frames() -> Iterator[list[NDArray[np.bool_]]]:
+        for i in range(T):
+            masks = episode.unpack(i)
+            agreement.observe(masks)
+            yield masks
+
+    estimates = track_frames(tracker, frames())
     for i, est in enumerate(estimates):
         if est is None:
             continue
@@ -177,6 +186,11 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
             points[name][i] = est.points[name]
         weights[i] = est.weight
         overlaps.append(getattr(est, "overlap", est.weight))
+    log_view_agreement(
+        agreement,
+        f"episode {episode.id}",
+        "does each [[cameras]] entry name its own calibration_table?",
+    )
     tracked = len(overlaps)
     if tracked < 2:
         raise RuntimeError(f"the tracker found the person in {tracked} of {T} frames")

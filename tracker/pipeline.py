@@ -309,19 +309,30 @@ def body_origin(
 
     ``columns`` are the masks' `silhouette_columns`, when the caller has them already.
     """
-    if columns is None:
-        columns = silhouette_columns(masks)
-    pts = []
-    for mask, cam, u in zip(masks, cameras, columns, strict=True):
-        box = mask_box(mask)
-        if box is None or u is None:
-            continue
-        p = cam.floor_point(np.array([u, float(box[3])]))
-        if np.all(np.isfinite(p)):
-            pts.append(p[:2])
+    pts = [p for p in floor_points(masks, cameras, columns) if p is not None]
     if not pts:
         return None
     return np.mean(pts, axis=0)
+
+
+def floor_points(
+    masks: list[NDArray[np.bool_]],
+    cameras: list[Camera],
+    columns: list[float | None] | None = None,
+) -> list[NDArray[np.float64] | None]:
+    """Per camera, the floor point (x, y) under its silhouette's lowest row, or None.
+
+    The silhouette's centroid column at its lowest row, cast on the floor
+    plane z = 0 through that camera's calibration.
+    """
+    if columns is None:
+        columns = silhouette_columns(masks)
+    out: list[NDArray[np.float64] | None] = []
+    for mask, cam, u in zip(masks, cameras, columns, strict=True):
+        box = mask_box(mask)
+        p = None if box is None or u is None else cam.floor_point(np.array([u, float(box[3])]))
+        out.append(p[:2] if p is not None and np.all(np.isfinite(p)) else None)
+    return out
 
 
 class SequenceTracker:

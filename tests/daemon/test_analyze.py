@@ -265,3 +265,21 @@ def test_levelling_pass_and_tracking_report_progress(normative_side_scene):
     # 20 frames with a whole person were enough: the pass stopped short of the video's end
     assert truth["lead_in_frames"] + 20 <= len(done) < n
     assert {t for _, t in levelled} == {t for _, t in tracked}
+
+
+def test_videos_out_of_the_calibration_order_are_warned(normative_two_view_scene, caplog):
+    """Exchanged, each silhouette is read through the other camera's pose: analyze says so."""
+    from gaitwatch.daemon.offline import analyze_videos
+    from gaitwatch.tracker.ipf import IPFConfig
+    from gaitwatch.tracker.pipeline import TrackerConfig
+
+    paths, truth = normative_two_view_scene
+    cams = load_calibration_file(paths.calibration)
+    quick = TrackerConfig(ipf=IPFConfig(M=3), retrack_frames=0)  # the check does not track
+    for videos, expected in ((paths.videos, 0), (paths.videos[::-1], 1)):
+        caplog.clear()
+        with caplog.at_level("WARNING", logger="gaitwatch.daemon.offline"):
+            analyze_videos(videos, cams, truth["height_m"], tracker_config=quick)
+        said = [r.getMessage() for r in caplog.records if "calibration's order" in r.getMessage()]
+        assert len(said) == expected, said
+    assert f"[{cams[0].table}], [{cams[1].table}]" in said[0]
