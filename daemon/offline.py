@@ -171,7 +171,7 @@ def log_view_agreement(check: ViewAgreement, what: str, hint: str) -> None:
     tables = ", ".join(f"[{cam.table}]" for cam in check.cameras)
     logger.warning(
         "%s: the cameras %s put the person's feet %.2f m apart (median of %d frames; in "
-        "agreement they are 0.2-0.3 m apart): %s",
+        "agreement they are 0.2-0.3 m apart): %s Or one camera does not see the feet.",
         what, tables, apart, len(check.apart), hint,
     )  # fmt: skip
 
