@@ -32,7 +32,11 @@ labelling fits better) from 7.5 % to 2.7 %; with two views, six seeds, 0.0489 to
 0.0451 m. Re-tracking 15 frames gave 0.064 m on six seeds, 20 gave 0.063,
 30 0.061 and 45 or the whole walk about 0.063 (before the blend). The cost
 is up to ``retrack_frames`` more tracked frames per stretch: on the 46
-frames of `gaitwatch bench`'s walk, 9194 -> 14148 likelihoods a frame.
+frames of `gaitwatch bench`'s walk, 9194 -> 14148 likelihoods a frame. A
+backward pass of 27 particles instead of 81 left the joint error as it was
+(side 0.0605 m, two views 0.0455 m) but not the events: double support
+within 5 points on 58 of 72 runs instead of 62, and a cadence off by 3.6
+steps/min; so the copy keeps M.
 
 The masks held meanwhile stay in memory (`HeldFrame`, bit-packed), like
 every other image here.
