@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from gaitwatch.daemon.config import EpisodeConfig
 from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.packed_mask import pack_mask, unpack_mask
 from gaitwatch.tracker.silhouette import SilhouetteInfo
 
 logger = logging.getLogger(__name__)
@@ -66,7 +67,7 @@ class Observation:
 class Episode:
     """The silhouettes of one walk, ready for a tracker worker.
 
-    ``masks`` is ``(T, C, n)`` uint8: frame, camera, ``np.packbits`` of the
+    ``masks`` is ``(T, C, n)`` uint8: frame, camera, `packed_mask.pack_mask` of the
     camera's ``(H, W)`` bool mask (unpack with `unpack`).
     """
 
@@ -106,15 +107,8 @@ class Episode:
 
     def unpack(self, i: int) -> list[NDArray[np.bool_]]:
         """The full-resolution bool masks of frame i, one per camera."""
-        out = []
-        for packed, (w, h) in zip(self.masks[i], self.sizes, strict=True):
-            out.append(np.unpackbits(packed, count=w * h).reshape(h, w).astype(bool))
-        return out
-
-
-def pack(mask: NDArray[np.bool_]) -> NDArray[np.uint8]:
-    """1 bit per pixel: a 640x480 mask takes 38 kB."""
-    return np.packbits(mask.reshape(-1))
+        frame = zip(self.masks[i], self.sizes, strict=True)
+        return [unpack_mask(packed, h, w) for packed, (w, h) in frame]
 
 
 def _whole(infos: list[SilhouetteInfo | None]) -> bool:
@@ -193,7 +187,7 @@ class EpisodeDetector:
         elif verdict == "switched" and self.active is not None:
             done += self._finish("left", cut_after=self._switch_cut)
             self._last_seen = None
-        obs = Observation(t, [pack(m) for m in masks], floor, whole=seen and _whole(infos))
+        obs = Observation(t, [pack_mask(m) for m in masks], floor, whole=seen and _whole(infos))
         if seen:
             self._last_seen = t
         if self.active is None:

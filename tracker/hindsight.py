@@ -58,6 +58,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.joints import JOINTS, LOWER_BODY
+from gaitwatch.tracker.packed_mask import pack_mask, unpack_mask
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker
 
 Masks = list[NDArray[np.bool_]]
@@ -83,16 +84,14 @@ class HeldFrame:
     def hold(cls, masks: Masks | None, forward: FrameEstimate | None) -> HeldFrame:
         if masks is None:
             return cls(None, (), forward)
-        packed = tuple(np.packbits(np.asarray(m, dtype=bool)) for m in masks)
+        packed = tuple(pack_mask(m) for m in masks)
         return cls(packed, tuple(np.shape(m) for m in masks), forward)  # type: ignore[misc]
 
     def masks(self) -> Masks | None:
         if self.packed is None:
             return None
-        return [
-            np.unpackbits(bits, count=h * w).reshape(h, w).astype(bool)
-            for bits, (h, w) in zip(self.packed, self.shapes, strict=True)
-        ]
+        held = zip(self.packed, self.shapes, strict=True)
+        return [unpack_mask(bits, h, w) for bits, (h, w) in held]
 
 
 def track_frames(
