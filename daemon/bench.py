@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from gaitwatch.daemon.offline import analyze_videos, load_calibration_file, result_trajectories
-from gaitwatch.tracker.accuracy import lower_body_error, mean_error
+from gaitwatch.synth.accuracy import lower_body_error, mean_error
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.pipeline import TrackerConfig
 

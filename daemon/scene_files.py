@@ -1,7 +1,7 @@
 """Write rendered test scenes to disk: one mp4 per camera, the calibration TOML and the truth JSON.
 
 Test-scene tooling only, and the one place in the project that writes pixels:
-those of synthetic scenes from `gaitwatch.tracker.scene`, never of a camera.
+those of synthetic scenes from `gaitwatch.synth.scene`, never of a camera.
 The demo and the tests feed these files to `gaitwatch analyze` and to the
 daemon exactly as they would real videos.
 
@@ -28,9 +28,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from gaitwatch.synth.scene import Scene
 from gaitwatch.tracker.camera import Camera, format_calibration
 from gaitwatch.tracker.joints import JOINTS
-from gaitwatch.tracker.scene import Scene
 
 logger = logging.getLogger(__name__)
 
@@ -198,9 +198,9 @@ def demo_scene(
     outside on the right, after 1.5 s of empty room, about four strides in
     view, rendered 640x480 at `fps` with noise and a shadow.
     """
-    from gaitwatch.tracker.normative_walk import simulate_walk
-    from gaitwatch.tracker.scene import render_scene
-    from gaitwatch.tracker.scene_setups import side_view
+    from gaitwatch.synth.normative_walk import simulate_walk
+    from gaitwatch.synth.scene import render_scene
+    from gaitwatch.synth.scene_setups import side_view
 
     rng = np.random.default_rng(seed)
     walk = simulate_walk(seconds, fps, height_m=1.72, speed_mps=1.1, start_xy=(-3.6, 0.0), rng=rng)
@@ -236,7 +236,7 @@ def mocap_scene_files(
 ) -> ScenePaths:
     """Render a motion-capture trial as a test scene and write it under `out_dir`.
 
-    The trial (`gaitwatch.tracker.mocap.load_trial`) is resampled to `fps`,
+    The trial (`gaitwatch.synth.mocap.load_trial`) is resampled to `fps`,
     put on the walkway (`scene_setups.walkway_walk`: a treadmill walk gets its
     belt displacement, `seconds` lengthens it by repeating gait cycles),
     rendered 640x480 through the 'side' (`side_view`) or 'two' (`two_views`)
@@ -255,9 +255,9 @@ def mocap_scene_files(
         offs (`mocap.read_force_plate_events`) go into the ground truth, when
         the walk was not lengthened (repeated cycles have no plate).
     """
-    from gaitwatch.tracker.mocap import load_trial, read_force_plate_events
-    from gaitwatch.tracker.scene import BodyShape, render_scene
-    from gaitwatch.tracker.scene_setups import (
+    from gaitwatch.synth.mocap import load_trial, read_force_plate_events
+    from gaitwatch.synth.scene import BodyShape, render_scene
+    from gaitwatch.synth.scene_setups import (
         estimate_height,
         perturb,
         side_view,

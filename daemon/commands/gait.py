@@ -2,7 +2,7 @@
 
 Reads the ``gaitwatch analyze`` JSON (``frames[*].points``, ``fps``), an
 OpenSim ``.trc`` from any motion-capture system (marker names mapped by
-`gaitwatch.tracker.mocap.MARKER_ALIASES`), a ``.bvh`` or a gaitkit landmark
+`gaitwatch.synth.mocap.MARKER_ALIASES`), a ``.bvh`` or a gaitkit landmark
 ``.json``, so a clinician can compare our numbers with their lab's.
 """
 
@@ -60,8 +60,8 @@ def _fail(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gaitwatch.synth.mocap import MocapError, load_trial
     from gaitwatch.tracker.gait import analyze_gait
-    from gaitwatch.tracker.mocap import MocapError, load_trial
 
     path: Path = args.points
     if not path.is_file():

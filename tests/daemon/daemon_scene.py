@@ -14,10 +14,10 @@ from typing import Any
 import cv2
 import numpy as np
 
+from gaitwatch.synth.normative_walk import normative_walk
+from gaitwatch.synth.scene_setups import side_view
 from gaitwatch.tracker.camera import Camera, format_calibration
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, PARENT
-from gaitwatch.tracker.normative_walk import normative_walk
-from gaitwatch.tracker.scene_setups import side_view
 
 # radius (m) of the limb ending at each point
 _RADIUS = {

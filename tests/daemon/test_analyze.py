@@ -11,9 +11,9 @@ import pytest
 from gaitwatch.daemon.cli import main
 from gaitwatch.daemon.offline import load_calibration_file
 from gaitwatch.daemon.scene_files import write_video
-from gaitwatch.tracker.accuracy import lower_body_error, mean_error
+from gaitwatch.synth.accuracy import lower_body_error, mean_error
+from gaitwatch.synth.mocap import load_trial
 from gaitwatch.tracker.joints import JOINTS
-from gaitwatch.tracker.mocap import load_trial
 
 SPEC_POINTS = (
     "head",
@@ -218,8 +218,8 @@ def test_levelling_is_logged_and_a_far_off_floor_is_warned(caplog):
     """A levelled camera is logged; a tilt past half a degree asks for a new floor pose, and
     one past the levelling's limit says it was not applied and how to check."""
     from gaitwatch.daemon.offline import log_levelling
+    from gaitwatch.synth.scene_setups import side_view
     from gaitwatch.tracker.floor_level import Levelling
-    from gaitwatch.tracker.scene_setups import side_view
 
     cam = side_view()
     with caplog.at_level("INFO", logger="gaitwatch.daemon.offline"):

@@ -8,8 +8,8 @@ from zoneinfo import ZoneInfo
 
 from gaitwatch.daemon.app import Daemon
 from gaitwatch.daemon.config import parse_config, runtime
+from gaitwatch.synth.scene_setups import side_view
 from gaitwatch.tracker.camera import format_calibration
-from gaitwatch.tracker.scene_setups import side_view
 
 
 def _daemon(tmp_path: Path) -> Daemon:

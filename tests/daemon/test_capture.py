@@ -266,7 +266,7 @@ def test_looping_file_plays_again_with_time_going_on(walk_video: Path) -> None:
 def test_looping_cameras_stay_paired_across_passes(tmp_path: Path) -> None:
     from daemon_scene import write_walk_videos
 
-    from gaitwatch.tracker.scene_setups import side_view
+    from gaitwatch.synth.scene_setups import side_view
 
     cams = [side_view((320, 240), name="a"), side_view((320, 240), name="b", distance_m=5.0)]
     videos, _ = write_walk_videos(tmp_path, cams, seconds=1.0, fps=20.0)

@@ -8,8 +8,8 @@ import pytest
 
 from gaitwatch.daemon.cli import main
 from gaitwatch.daemon.config import CONFIG_ENV, ConfigError, config_path, load_config, parse_config
+from gaitwatch.synth.scene_setups import side_view
 from gaitwatch.tracker.camera import format_calibration
-from gaitwatch.tracker.scene_setups import side_view
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 MINIMAL = {"cameras": [{"name": "hallway", "source": "/dev/video0", "calibration": "c.toml"}]}

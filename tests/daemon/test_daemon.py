@@ -31,7 +31,7 @@ from gaitwatch.daemon.config import load_config
 from gaitwatch.storage.db import open_database
 from gaitwatch.storage.repository import record_episode
 from gaitwatch.storage.schemas import EpisodeCreate
-from gaitwatch.tracker.scene_setups import two_views
+from gaitwatch.synth.scene_setups import two_views
 
 pytestmark = pytest.mark.slow
 

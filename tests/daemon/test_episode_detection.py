@@ -7,7 +7,7 @@ import pytest
 
 from gaitwatch.daemon.config import EpisodeConfig
 from gaitwatch.daemon.episodes import EpisodeDetector, floor_position
-from gaitwatch.tracker.scene_setups import side_view
+from gaitwatch.synth.scene_setups import side_view
 from gaitwatch.tracker.silhouette import SilhouetteInfo
 
 FPS = 20.0

@@ -21,7 +21,7 @@ from gaitwatch.daemon.workers import (
     uniform_time,
     warm_up_tracker,
 )
-from gaitwatch.tracker.scene_setups import side_view
+from gaitwatch.synth.scene_setups import side_view
 
 CAM = side_view((32, 24), name="hallway")
 

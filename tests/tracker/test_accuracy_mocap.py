@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from gaitwatch.daemon.offline import analyze_videos, load_calibration_file, result_trajectories
-from gaitwatch.tracker.accuracy import lower_body_error, mean_error
+from gaitwatch.synth.accuracy import lower_body_error, mean_error
 from gaitwatch.tracker.joints import JOINTS
 from tests.utils.scenes import mocap_scene
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gaitwatch.synth.scene_setups import side_view, two_views
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.build import BUILDS, BuildEstimate, torso_girth
 from gaitwatch.tracker.likelihood import FrameObservation
 from gaitwatch.tracker.render import project_capsules, render_mask
-from gaitwatch.tracker.scene_setups import side_view, two_views
 
 HEIGHT = 1.72
 

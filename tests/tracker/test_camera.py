@@ -9,13 +9,13 @@ import cv2
 import numpy as np
 import pytest
 
+from gaitwatch.synth.scene_setups import look_at
 from gaitwatch.tracker.camera import (
     CalibrationError,
     Camera,
     format_calibration,
     parse_calibration,
 )
-from gaitwatch.tracker.scene_setups import look_at
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DATA = REPO_ROOT.parent / "shared" / "data"

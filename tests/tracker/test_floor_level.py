@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gaitwatch.synth.normative_walk import angle_curve
+from gaitwatch.synth.scene_setups import side_view, two_views
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.floor_level import (
     MAX_LEVEL_DEG,
@@ -14,10 +16,8 @@ from gaitwatch.tracker.floor_level import (
     floor_row_offset,
     level_cameras,
 )
-from gaitwatch.tracker.normative_walk import angle_curve
 from gaitwatch.tracker.pipeline import TrackerConfig
 from gaitwatch.tracker.render import project_capsules, render_mask
-from gaitwatch.tracker.scene_setups import side_view, two_views
 
 D = DOF_INDEX
 HEIGHT = 1.72

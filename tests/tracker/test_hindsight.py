@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pytest
 
+from gaitwatch.synth.scene_setups import side_view
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.hindsight import HeldFrame, agree, blend, track_frames
 from gaitwatch.tracker.ipf import IPFConfig
@@ -14,7 +15,6 @@ from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_nam
 from gaitwatch.tracker.likelihood import FrameObservation
 from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
 from gaitwatch.tracker.render import project_capsules, render_mask
-from gaitwatch.tracker.scene_setups import side_view
 from tests.utils.model_walk import model_walk
 
 D = DOF_INDEX

@@ -8,6 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
+from gaitwatch.synth.scene_setups import side_view
 from gaitwatch.tracker.body_model import DOF_INDEX, DOF_NAMES, N_DOF, BodyModel
 from gaitwatch.tracker.ipf import (
     DEFAULT_NOISE,
@@ -24,7 +25,6 @@ from gaitwatch.tracker.ipf import (
 from gaitwatch.tracker.joints import JOINT_INDEX, LOWER_BODY
 from gaitwatch.tracker.likelihood import FrameObservation
 from gaitwatch.tracker.render import project_capsules, render_mask
-from gaitwatch.tracker.scene_setups import side_view
 
 D = DOF_INDEX
 LEGS = [D[n] for n in ("l_hip_flexion", "l_knee_flexion", "r_hip_flexion", "r_knee_flexion")]

@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
+from gaitwatch.synth.scene_setups import look_at, side_view
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.likelihood import (
     FrameObservation,
@@ -14,7 +15,6 @@ from gaitwatch.tracker.likelihood import (
     paper_weight,
 )
 from gaitwatch.tracker.render import project_capsules, render_mask
-from gaitwatch.tracker.scene_setups import look_at, side_view
 
 D = DOF_INDEX
 FULL = 10_000.0  # a target height above any mask's: the working resolution is the camera's

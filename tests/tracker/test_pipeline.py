@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from gaitwatch.synth.scene_setups import side_view, two_views
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.ipf import IPFConfig
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
@@ -23,7 +24,6 @@ from gaitwatch.tracker.pipeline import (
     travel_axis_offset,
 )
 from gaitwatch.tracker.render import project_capsules, render_mask
-from gaitwatch.tracker.scene_setups import side_view, two_views
 from tests.utils.model_walk import model_walk
 
 D = DOF_INDEX

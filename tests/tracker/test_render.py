@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gaitwatch.synth.scene_setups import side_view
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.render import (
     PackedSilhouette,
@@ -14,7 +15,6 @@ from gaitwatch.tracker.render import (
     reference_mask,
     render_mask,
 )
-from gaitwatch.tracker.scene_setups import side_view
 
 W, H = 150, 110  # deliberately not a multiple of 64 wide: rows of 3 words, the last partial
 

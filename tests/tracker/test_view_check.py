@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitwatch.synth.scene_setups import two_views
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.render import project_capsules, render_mask
-from gaitwatch.tracker.scene_setups import two_views
 from gaitwatch.tracker.view_check import MIN_FRAMES, VIEWS_APART_M, ViewAgreement
 from tests.utils.model_walk import model_walk
 

@@ -2,7 +2,7 @@
 
 For tests that track silhouettes rendered from the model itself (no model
 mismatch): the hips, knees and ankles follow
-`gaitwatch.tracker.normative_walk.angle_curve`, the right leg half a cycle
+`gaitwatch.synth.normative_walk.angle_curve`, the right leg half a cycle
 behind, the arms swing in antiphase, the lowest foot point is on the floor.
 """
 
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitwatch.synth.normative_walk import angle_curve
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
-from gaitwatch.tracker.normative_walk import angle_curve
 
 
 def model_walk(

@@ -161,9 +161,9 @@ def normative_scene(
     has the true ``events`` (seconds from the video's first frame) and
     ``params`` besides the points.
     """
-    from gaitwatch.tracker.normative_walk import simulate_walk
-    from gaitwatch.tracker.scene import render_scene
-    from gaitwatch.tracker.scene_setups import side_view, two_views
+    from gaitwatch.synth.normative_walk import simulate_walk
+    from gaitwatch.synth.scene import render_scene
+    from gaitwatch.synth.scene_setups import side_view, two_views
 
     key = (
         f"normative-{setup}-{fps:g}fps-{seconds:g}s-seed{seed}-{speed_mps:g}mps-{height_m:g}m"

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from gaitwatch.synth.mocap import load_trial, read_force_plate_events, read_mot
 from gaitwatch.tracker.gait import analyze_gait
 from gaitwatch.tracker.gait.parameters import sagittal_angles
-from gaitwatch.tracker.mocap import load_trial, read_force_plate_events, read_mot
 
 pytestmark = pytest.mark.shared_data
 

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaitwatch.tracker.joints import JOINTS
-from gaitwatch.tracker.normative_walk import (
+from gaitwatch.synth.normative_walk import (
     angle_curve,
     find_cycle,
     normative_walk,
     repeat_cycle,
     simulate_walk,
 )
+from gaitwatch.tracker.joints import JOINTS
 
 CASES = [
     {},

@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from gaitwatch.tracker.normative_walk import simulate_walk
-from gaitwatch.tracker.scene import BodyShape, Room, render_scene
-from gaitwatch.tracker.scene_setups import look_at, perturb, side_view, two_views
+from gaitwatch.synth.normative_walk import simulate_walk
+from gaitwatch.synth.scene import BodyShape, Room, render_scene
+from gaitwatch.synth.scene_setups import look_at, perturb, side_view, two_views
 
 
 @pytest.fixture(scope="module")
@@ -195,7 +195,7 @@ def test_written_scene_decodes_with_the_right_frames_calibration_and_truth(tmp_p
 
 
 def test_treadmill_walk_is_put_on_the_walkway_at_its_belt_speed():
-    from gaitwatch.tracker.scene_setups import complete_points, walkway_walk
+    from gaitwatch.synth.scene_setups import complete_points, walkway_walk
 
     walk = simulate_walk(3.0, 60.0, heading_rad=0.4, rng=np.random.default_rng(12))
     t = np.arange(180) / 60.0

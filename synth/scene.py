@@ -26,9 +26,9 @@ writes them to video files for tests).
 
 Recommended use::
 
-    from gaitwatch.tracker.normative_walk import simulate_walk
-    from gaitwatch.tracker.scene import render_scene, BodyShape
-    from gaitwatch.tracker.scene_setups import side_view
+    from gaitwatch.synth.normative_walk import simulate_walk
+    from gaitwatch.synth.scene import render_scene, BodyShape
+    from gaitwatch.synth.scene_setups import side_view
     walk = simulate_walk(5.0, 20.0)
     scene = render_scene(walk.points, [side_view()], rng=np.random.default_rng(0))
     scene.frames[0].shape     # (20 + 100, 480, 640, 3)

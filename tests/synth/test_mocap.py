@@ -7,14 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gaitwatch.tracker.joints import JOINTS
-from gaitwatch.tracker.mocap import (
+from gaitwatch.synth.mocap import (
     MocapError,
     harrington_hip_centres,
     load_trial,
     points_from_analyze_json,
     read_force_plate_events,
 )
+from gaitwatch.tracker.joints import JOINTS
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 MOCAP = REPO_ROOT.parent / "shared" / "data" / "mocap"

@@ -1,13 +1,13 @@
 """Standard camera set-ups for test scenes: a side view of a walkway and two views 90 degrees apart.
 
 The walkway runs along world +x through ``(center_x, walkway_y)`` on the floor
-(z = 0, z up, metres), which is where `gaitwatch.tracker.normative_walk`
+(z = 0, z up, metres), which is where `gaitwatch.synth.normative_walk`
 walks by default. Cameras are `gaitwatch.tracker.camera.Camera` objects with
 OpenCV conventions and a little lens distortion, as a cheap webcam has.
 
 Recommended use::
 
-    from gaitwatch.tracker.scene_setups import side_view, two_views, perturb
+    from gaitwatch.synth.scene_setups import side_view, two_views, perturb
     cams = two_views()                          # the truth the scene is rendered with
     calib = [perturb(c, rng) for c in cams]     # what the tracker is told
 """
@@ -327,7 +327,7 @@ def walkway_walk(
     -------
     dict name -> (T, 3) ndarray, T = round(seconds * fps_out) when seconds is given.
     """
-    from gaitwatch.tracker.normative_walk import find_cycle, repeat_cycle
+    from gaitwatch.synth.normative_walk import find_cycle, repeat_cycle
 
     P = complete_points(resample_points(points, fps, fps_out), height_m)
     T = P["sacrum"].shape[0]

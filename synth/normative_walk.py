@@ -35,7 +35,7 @@ How the walk is built
 
 Recommended use::
 
-    from gaitwatch.tracker.normative_walk import simulate_walk
+    from gaitwatch.synth.normative_walk import simulate_walk
     walk = simulate_walk(6.0, 20.0, height_m=1.72)
     walk.points["l_ankle"]      # (120, 3) metres
     walk.events["r_heel_strike"]  # seconds

@@ -31,7 +31,7 @@ the joint, the markers it needs and the names that were tried.
 
 Recommended use::
 
-    from gaitwatch.tracker.mocap import load_trial
+    from gaitwatch.synth.mocap import load_trial
     trial = load_trial("subject01_walk1.trc")
     trial.points["l_ankle"]          # (T, 3) metres, z up
 """
@@ -349,7 +349,7 @@ def _missing(joint: str, needed: str, roles: Sequence[str]) -> MocapError:
     tried = "; ".join(f"{r}: {', '.join(MARKER_ALIASES.get(r, ()))}" for r in roles)
     return MocapError(
         f"cannot place {joint}: it needs {needed}. Names tried ({tried}). Rename the markers "
-        "or add the lab's names to gaitwatch.tracker.mocap.MARKER_ALIASES."
+        "or add the lab's names to gaitwatch.synth.mocap.MARKER_ALIASES."
     )
 
 
@@ -726,7 +726,7 @@ def _load_bvh_trial(p: Path, *, unit_m: float | None) -> MocapTrial:
         if need not in chosen:
             raise MocapError(
                 f"{p}: no BVH joint for {need}; tried {', '.join(BVH_JOINTS[need])} "
-                "(add the skeleton's name to gaitwatch.tracker.mocap.BVH_JOINTS)"
+                "(add the skeleton's name to gaitwatch.synth.mocap.BVH_JOINTS)"
             )
     scale = unit_m if unit_m is not None else _guess_bvh_unit(nodes, chosen)
     markers = {k: _to_world(v * scale, "y") for k, v in raw.items()}
