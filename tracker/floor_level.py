@@ -34,13 +34,9 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.config import TrackerConfig
+from gaitwatch.tracker.geometry import apparent_height_depth, body_origin, floor_direction
 from gaitwatch.tracker.likelihood import mask_box
-from gaitwatch.tracker.pipeline import (
-    TrackerConfig,
-    apparent_height_depth,
-    body_origin,
-    floor_direction,
-)
 
 # frames with a whole silhouette below which no offset is claimed: a few
 # frames of one gait phase are off by up to 4 rows

@@ -51,6 +51,7 @@ Recommended use::
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
@@ -135,6 +136,7 @@ def retrack_backwards(
     last = max((i for i, est in enumerate(out) if est is not None), default=None)
     if last is None or last == 0:
         return out
+    started = time.perf_counter()
     back = tracker.backward_copy()
     counted = back.likelihood_evaluations
     for i in range(last - 1, -1, -1):
@@ -148,6 +150,8 @@ def retrack_backwards(
             est = blend(back, masks, forward, est)
         out[i] = dataclasses.replace(est, initialised=forward is not None and forward.initialised)
     tracker.likelihood_evaluations += back.likelihood_evaluations - counted
+    took = time.perf_counter() - started
+    tracker.stage_seconds["hindsight"] = tracker.stage_seconds.get("hindsight", 0.0) + took
     return out
 
 

@@ -3,7 +3,7 @@
 `analyze` pairs its videos with the calibration's camera tables by order.
 Given the other way round, each silhouette is read through the other
 camera's pose and the tracker fits nonsense, with no error to say why. Each
-camera's floor point under its silhouette (`pipeline.floor_points`) tells:
+camera's floor point under its silhouette (`geometry.floor_points`) tells:
 on three two-view mocap scenes, in the right order the two cameras' points
 lay a median 0.18-0.27 m apart (the silhouette's lowest row is the foot
 nearest that camera), exchanged 1.36-1.43 m. Cameras placed as mirror images
@@ -28,8 +28,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.geometry import floor_points, touches_border
 from gaitwatch.tracker.likelihood import mask_box
-from gaitwatch.tracker.pipeline import floor_points, touches_border
 
 # Between the 0.27 m of cameras in order and the 1.36 m of two exchanged.
 VIEWS_APART_M = 0.75

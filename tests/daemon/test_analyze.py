@@ -241,8 +241,8 @@ def test_levelling_pass_and_tracking_report_progress(normative_side_scene):
     """One camera: a segmenting pass levels it (reading no further than it needs), then
     every frame is tracked; each pass reports its progress."""
     from gaitwatch.daemon.offline import analyze_videos
+    from gaitwatch.tracker import TrackerConfig
     from gaitwatch.tracker.ipf import IPFConfig
-    from gaitwatch.tracker.pipeline import TrackerConfig
 
     paths, truth = normative_side_scene
     cams = load_calibration_file(paths.calibration)
@@ -270,8 +270,8 @@ def test_levelling_pass_and_tracking_report_progress(normative_side_scene):
 def test_videos_out_of_the_calibration_order_are_warned(normative_two_view_scene, caplog):
     """Exchanged, each silhouette is read through the other camera's pose: analyze says so."""
     from gaitwatch.daemon.offline import analyze_videos
+    from gaitwatch.tracker import TrackerConfig
     from gaitwatch.tracker.ipf import IPFConfig
-    from gaitwatch.tracker.pipeline import TrackerConfig
 
     paths, truth = normative_two_view_scene
     cams = load_calibration_file(paths.calibration)

@@ -172,7 +172,7 @@ def test_a_long_gap_is_not_invented() -> None:
 def test_tracker_config_starts_from_the_tracker_defaults() -> None:
     """[workers.tracker] overrides the product's tracker defaults, not the paper's bare IPF."""
     from gaitwatch.daemon.workers import tracker_config
-    from gaitwatch.tracker.pipeline import TrackerConfig
+    from gaitwatch.tracker import TrackerConfig
 
     default = TrackerConfig()
     assert tracker_config({}) == default

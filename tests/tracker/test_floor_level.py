@@ -7,6 +7,7 @@ import pytest
 
 from gaitwatch.synth.normative_walk import angle_curve
 from gaitwatch.synth.scene_setups import side_view, two_views
+from gaitwatch.tracker import TrackerConfig
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.floor_level import (
     MAX_LEVEL_DEG,
@@ -16,7 +17,6 @@ from gaitwatch.tracker.floor_level import (
     floor_row_offset,
     level_cameras,
 )
-from gaitwatch.tracker.pipeline import TrackerConfig
 from gaitwatch.tracker.render import project_capsules, render_mask
 
 D = DOF_INDEX

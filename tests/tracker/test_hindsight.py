@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from gaitwatch.synth.scene_setups import side_view
+from gaitwatch.tracker import FrameEstimate, TrackerConfig
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
 from gaitwatch.tracker.hindsight import HeldFrame, agree, blend, track_frames
 from gaitwatch.tracker.ipf import IPFConfig
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
 from gaitwatch.tracker.likelihood import FrameObservation
-from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
+from gaitwatch.tracker.pipeline import SequenceTracker
 from gaitwatch.tracker.render import project_capsules, render_mask
 from tests.utils.model_walk import model_walk
 

@@ -8,22 +8,21 @@ import numpy as np
 import pytest
 
 from gaitwatch.synth.scene_setups import side_view, two_views
+from gaitwatch.tracker import FrameEstimate, Tracker, TrackerConfig
 from gaitwatch.tracker.body_model import DOF_INDEX, BodyModel
-from gaitwatch.tracker.ipf import IPFConfig
-from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
-from gaitwatch.tracker.likelihood import mask_box
-from gaitwatch.tracker.pipeline import (
-    FrameEstimate,
-    SequenceTracker,
-    TrackerConfig,
+from gaitwatch.tracker.geometry import (
     apparent_height_depth,
     body_origin,
     lateral_shift,
     silhouette_columns,
-    track_sequence,
     travel_axis_offset,
 )
+from gaitwatch.tracker.ipf import IPFConfig
+from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS, LOWER_BODY, mirror_name
+from gaitwatch.tracker.likelihood import mask_box
+from gaitwatch.tracker.pipeline import SequenceTracker
 from gaitwatch.tracker.render import project_capsules, render_mask
+from gaitwatch.tracker.stages import FrameState, heading
 from tests.utils.model_walk import model_walk
 
 D = DOF_INDEX
@@ -60,12 +59,12 @@ class Tracked:
     truth: np.ndarray  # (F, 31), NaN rows where nobody is in view
     points: np.ndarray  # (F, 19, 3)
     estimates: list[FrameEstimate | None]
-    tracker: SequenceTracker
 
 
 @pytest.fixture(scope="module")
 def tracked() -> Tracked:
-    """20 frames of walk, 2 empty frames, then the walker re-entering 0.6 m further on.
+    """20 frames of walk, 2 empty frames, then the walker re-entering 0.6 m further on,
+    tracked by the shipped `Tracker` (every stage and pass as `TrackerConfig()` has them).
 
     (Whole in view: a walker cut by the border is initialised only once seen
     whole, `test_initial_search_waits_for_a_whole_silhouette`.)
@@ -77,34 +76,24 @@ def tracked() -> Tracked:
     truth = np.vstack([walk, np.full((GAP_FRAMES, 31), np.nan), back])
     empty = np.zeros((cam.size[1], cam.size[0]), bool)
     masks = _masks(model, cam, walk) + [empty] * GAP_FRAMES + _masks(model, cam, back)
-    tracker = SequenceTracker(
-        [cam], HEIGHT, TrackerConfig(ipf=IPFConfig(M=27)), np.random.default_rng(0)
-    )
-    estimates = [tracker.step([m]) for m in masks]
+    result = Tracker().track(lambda: ([m] for m in masks), [cam], HEIGHT, FPS, seed=0)
     points = np.full((truth.shape[0], len(JOINTS), 3), np.nan)
     seen = ~np.isnan(truth[:, 0])
     points[seen] = model.points(truth[seen])
-    return Tracked(truth, points, estimates, tracker)
+    return Tracked(truth, points, result.estimates)
 
 
-def test_walk_is_tracked_with_bounded_error(tracked: Tracked) -> None:
-    """Mean lower-body error over the 20 walking frames, the better of the two leg labellings.
-
-    Measured on this scene (side view 640x480, M = 27, paper interval and noise),
-    seeds 0-4: 0.10-0.16 m with the better labelling per frame (0.15-0.21 m with the
-    true labels); seed 0, used here: 0.134 (0.177 before the toe was put on the floor).
-    With the paper's M = 81: 0.05-0.07 m. For scale, the initial grid's typical pose
-    is ~0.3 m off. The error comes from the initialisation (see the xfail test below)
-    and from the grid's +-5 degrees per frame, less than the knee's 10-13 degrees per
-    frame in swing at 20 fps. The bound guards against losing the walker, not for accuracy.
-    """
+def test_walk_is_tracked_within_the_side_view_target(tracked: Tracked) -> None:
+    """Mean lower-body error over the 20 walking frames, the better of the two leg labellings,
+    within the issue's side-view target of 0.07 m (the model's own body, no mismatch; every
+    frame is the opening of a stretch, the tracker's hardest part)."""
     errs = [
         min(_lower_body_errors(est, tracked.points[i]))
         for i, est in enumerate(tracked.estimates[:WALK_FRAMES])
         if est is not None
     ]
     assert len(errs) == WALK_FRAMES
-    assert np.mean(errs) < 0.20, np.round(errs, 3)
+    assert np.mean(errs) < 0.07, np.round(errs, 3)
     # the body's root follows the walker along the walkway
     roots = np.array([est.dof[0] for est in tracked.estimates[:WALK_FRAMES]])  # type: ignore[union-attr]
     np.testing.assert_allclose(roots, tracked.truth[:WALK_FRAMES, 0], atol=0.12)
@@ -112,26 +101,8 @@ def test_walk_is_tracked_with_bounded_error(tracked: Tracked) -> None:
     assert all(0.0 < est.overlap <= 1.0 and est.weight > 0 for est in ests)  # type: ignore[union-attr]
 
 
-@pytest.mark.xfail(
-    reason="with M = 27 the first frame's grid search can lock onto swapped legs or a wrong "
-    "heading on the tracker's own rendering, and the knees lag their swing: 0.16 m with "
-    "the paper's 10-degree interval, stepped frame by frame; the product's defaults with "
-    "the hindsight pass read 0.053-0.081 m on these 20 frames (seeds 0-7), all of them "
-    "the opening of a stretch",
-    strict=True,
-)
-def test_walk_rendered_from_the_model_is_tracked_within_5cm(tracked: Tracked) -> None:
-    """With no model mismatch the tracker should do far better than the issue's 0.07 m."""
-    errs = [
-        min(_lower_body_errors(est, tracked.points[i]))
-        for i, est in enumerate(tracked.estimates[:WALK_FRAMES])
-        if est is not None
-    ]
-    assert np.mean(errs) < 0.05, np.round(errs, 3)
-
-
 def test_estimates_are_well_formed(tracked: Tracked) -> None:
-    model = tracked.tracker.model
+    model = BodyModel(HEIGHT)  # the build changes girths, not the skeleton
     for est in tracked.estimates:
         if est is None:
             continue
@@ -270,22 +241,23 @@ def test_apparent_height_depth_finds_the_silhouettes_distance() -> None:
     assert apparent_height_depth(cam, cut, at, drawn) is None
 
 
-def test_track_sequence_reports_progress() -> None:
+def test_tracker_reports_progress_of_each_pass() -> None:
     model = BodyModel(HEIGHT)
     cam = side_view()
     masks = _masks(model, cam, _walk(model, 3, x0=0.0))
-    seen: list[int] = []
-    out = track_sequence(
-        [[m] for m in masks],
-        [cam],
-        HEIGHT,
-        TrackerConfig(ipf=IPFConfig(M=3), init_refine_iterations=2),
-        np.random.default_rng(1),
-        progress=seen.append,
-    )
-    assert seen == [0, 1, 2]
+    seen: list[tuple[str, int]] = []
+    tracker = Tracker(TrackerConfig(ipf=IPFConfig(M=3), init_refine_iterations=2))
+    result = tracker.track(
+        lambda: ([m] for m in masks), [cam], HEIGHT, FPS, seed=1,
+        progress=lambda name, done: seen.append((name, done)),
+    )  # fmt: skip
+    assert seen == [("levelling", 1), ("levelling", 2), ("levelling", 3)] + [
+        ("tracking", 1), ("tracking", 2), ("tracking", 3)
+    ]  # fmt: skip
+    out = result.estimates
     assert len(out) == 3 and all(isinstance(e, FrameEstimate) for e in out)
     assert [e.initialised for e in out] == [True, False, False]  # type: ignore[union-attr]
+    assert result.likelihoods > 0 and result.seconds["stage.ipf"] > 0
 
 
 @pytest.mark.parametrize(
@@ -321,17 +293,26 @@ def test_heading_far_off_the_travel_is_set_to_it_at_once() -> None:
     20 degrees off is pulled a fraction of the way, once the full window is in."""
     tracker = SequenceTracker([side_view()], HEIGHT, TrackerConfig(), np.random.default_rng(0))
     cfg = tracker.config
+    q = tracker.model.neutral(0.0, 0.0, 0.0)
+
+    def turn(deg: float) -> float:
+        q[3] = deg
+        tracker.ipf.initialise(q[None, :], np.ones(1))
+        frame = FrameState([], None, [], np.zeros(2), np.zeros(q.shape[0]))  # type: ignore[arg-type]
+        heading(tracker, frame)
+        return float(frame.shift[3])
+
     step = 0.06  # metres a frame along +x (1.2 m/s at 20 fps)
-    tracker._path.extend([np.array([0.0, 0.0]), np.array([step, 0.0])])
-    assert tracker._heading_pull(100.0) == 0.0  # 0.06 m of path tells no direction yet
+    tracker.path.extend([np.array([0.0, 0.0]), np.array([step, 0.0])])
+    assert turn(100.0) == 0.0  # 0.06 m of path tells no direction yet
     for k in range(2, 4):
-        tracker._path.append(np.array([k * step, 0.0]))
-    assert tracker._heading_pull(100.0) == pytest.approx(-100.0)  # 0.18 m: enough to snap
-    assert tracker._heading_pull(20.0) == 0.0  # not yet a full window for the pull
+        tracker.path.append(np.array([k * step, 0.0]))
+    assert turn(100.0) == pytest.approx(-100.0)  # 0.18 m: enough to snap
+    assert turn(20.0) == 0.0  # not yet a full window for the pull
     for k in range(4, cfg.travel_window):
-        tracker._path.append(np.array([k * step, 0.0]))
-    assert tracker._heading_pull(20.0) == pytest.approx(-cfg.heading_pull * 20.0)
-    assert tracker._heading_pull(-100.0) == pytest.approx(100.0)
+        tracker.path.append(np.array([k * step, 0.0]))
+    assert turn(20.0) == pytest.approx(-cfg.heading_pull * 20.0)
+    assert turn(-100.0) == pytest.approx(100.0)
 
 
 def test_initial_search_waits_for_a_whole_silhouette() -> None:

@@ -1,0 +1,215 @@
+"""The tracker's one door: an episode's silhouettes in, per-frame estimates, the passes' reports
+and the gait out.
+
+`analyze`, the daemon's workers and `bench` all call `Tracker.track`, so
+the order of the sequence passes cannot drift between them:
+
+1. *floor levelling* (`floor_level.level_cameras`): a lone camera's rows are
+   shifted to the floor the walk shows (a segmenting pass over the frames);
+2. *tracking*: `pipeline.SequenceTracker` runs the per-frame stages
+   (`stages.STAGES`, the paper's IPF among them) on every frame;
+3. *hindsight* (`hindsight.track_frames`): each stretch's opening frames are
+   tracked again backwards once the tracker has settled;
+4. *view check* (`view_check.ViewAgreement`): whether several cameras put
+   the person at one place.
+
+`TrackResult.bouts` then cuts the tracked frames into walking bouts and
+measures each (`gait.analyze_gait`).
+
+Recommended use::
+
+    tracker = Tracker(TrackerConfig())
+    result = tracker.track(lambda: iter(frames), cameras, height_m=1.70, fps=20.0, seed=0)
+    for bout in result.bouts():
+        print(bout.first, bout.last, bout.gait.parameters["cadence_spm"])
+
+``frames`` is a callable that replays the frames from the first each time
+it is called (one list of masks per frame, None for a frame that could not
+be read): the levelling pass reads them once, the tracking once more.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.config import FrameEstimate, TrackerConfig
+from gaitwatch.tracker.floor_level import Levelling, level_cameras
+from gaitwatch.tracker.hindsight import track_frames
+from gaitwatch.tracker.joints import JOINTS
+from gaitwatch.tracker.pipeline import SequenceTracker
+from gaitwatch.tracker.view_check import ViewAgreement
+
+Masks = list[NDArray[np.bool_]]
+FrameSource = Callable[[], Iterable[Masks | None]]
+#: progress(pass_name, frames_done): pass_name is "levelling" or "tracking"
+Progress = Callable[[str, int], None]
+
+#: Gaps in the tracking up to this long stay inside one bout.
+BOUT_MAX_GAP_S = 0.5
+#: Bouts shorter than this are not measured (a step and a half at 90 steps/min).
+BOUT_MIN_S = 1.0
+
+
+@dataclass(frozen=True)
+class Bout:
+    """A run of tracked frames (``first``..``last``, inclusive) and its gait."""
+
+    first: int
+    last: int
+    gait: Any  # gait.GaitAnalysis
+
+
+@dataclass
+class TrackResult:
+    """What `Tracker.track` found: one estimate per frame read, and what the passes did."""
+
+    estimates: list[FrameEstimate | None]
+    cameras: list[Camera]  # the cameras tracked with (a lone one levelled)
+    levelling: Levelling
+    view_check: ViewAgreement
+    fps: float
+    likelihoods: int = 0  # likelihood evaluations over the whole sequence
+    seconds: dict[str, float] = field(default_factory=dict)  # per stage and pass
+
+    @property
+    def frames(self) -> int:
+        return len(self.estimates)
+
+    @property
+    def tracked(self) -> list[int]:
+        """Indices of the frames with an estimate."""
+        return [i for i, e in enumerate(self.estimates) if e is not None]
+
+    def trajectories(
+        self, first: int = 0, last: int | None = None
+    ) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64]]:
+        """Points (T, 3) per joint of frames first..last, NaN where untracked, and the overlaps
+        (0 where untracked)."""
+        last = self.frames - 1 if last is None else last
+        T = last - first + 1
+        pts = {n: np.full((T, 3), np.nan) for n in JOINTS}
+        w = np.zeros(T)
+        for k, est in enumerate(self.estimates[first : last + 1]):
+            if est is None:
+                continue
+            for n in JOINTS:
+                pts[n][k] = est.points[n]
+            w[k] = est.overlap
+        return pts, w
+
+    def runs(self) -> list[tuple[int, int]]:
+        """Runs of tracked frames (first, last) split by gaps over `BOUT_MAX_GAP_S`, of at
+        least `BOUT_MIN_S`."""
+        return find_runs(
+            self.tracked,
+            max_gap=int(BOUT_MAX_GAP_S * self.fps),
+            min_length=int(BOUT_MIN_S * self.fps),
+        )
+
+    def bouts(self) -> list[Bout]:
+        """Each run's gait (`gait.analyze_gait` on its points, weighed by the overlaps)."""
+        from gaitwatch.tracker.gait import analyze_gait
+
+        out = []
+        for first, last in self.runs():
+            pts, w = self.trajectories(first, last)
+            out.append(Bout(first, last, analyze_gait(pts, self.fps, weights=w)))
+        return out
+
+
+def find_runs(indices: Sequence[int], max_gap: int, min_length: int) -> list[tuple[int, int]]:
+    """Runs of frame indices (first, last) whose gaps are at most ``max_gap`` frames."""
+    runs: list[tuple[int, int]] = []
+    for i in indices:
+        if runs and i - runs[-1][1] <= max_gap + 1:
+            runs[-1] = (runs[-1][0], i)
+        else:
+            runs.append((i, i))
+    return [r for r in runs if r[1] - r[0] + 1 >= min_length]
+
+
+class Tracker:
+    """IPF tracking of one person through an episode, with every stage and pass that ships."""
+
+    def __init__(self, config: TrackerConfig | None = None) -> None:
+        self.config = config or TrackerConfig()
+
+    def track(
+        self,
+        frames: FrameSource,
+        cameras: list[Camera],
+        height_m: float,
+        fps: float,
+        *,
+        seed: int | Sequence[int] | None = None,
+        rng: np.random.Generator | None = None,
+        progress: Progress | None = None,
+    ) -> TrackResult:
+        """Track the episode that ``frames()`` replays; see the module's doc for the passes."""
+        config = self.config
+        seconds: dict[str, float] = {}
+        t0 = time.perf_counter()
+        levelling = level_cameras(
+            cameras, _counted(frames(), "levelling", progress, seconds), height_m, config
+        )
+        seconds["floor_level"] = time.perf_counter() - t0 - seconds.get("frames.levelling", 0.0)
+        tracker = SequenceTracker(
+            levelling.cameras,
+            height_m,
+            config,
+            rng if rng is not None else np.random.default_rng(seed),
+        )
+        check = ViewAgreement(levelling.cameras, config.min_person_px)
+
+        def observed() -> Iterator[Masks | None]:
+            for masks in _counted(frames(), "tracking", progress, seconds):
+                check.observe(masks)
+                yield masks
+
+        t0 = time.perf_counter()
+        estimates = list(track_frames(tracker, observed()))
+        seconds["tracking"] = time.perf_counter() - t0 - seconds.get("frames.tracking", 0.0)
+        for name, s in tracker.stage_seconds.items():
+            seconds[f"stage.{name}"] = s
+        return TrackResult(
+            estimates=estimates,
+            cameras=levelling.cameras,
+            levelling=levelling,
+            view_check=check,
+            fps=float(fps),
+            likelihoods=tracker.likelihood_evaluations,
+            seconds=seconds,
+        )
+
+
+def _counted(
+    frames: Iterable[Masks | None],
+    name: str,
+    progress: Progress | None,
+    seconds: dict[str, float],
+) -> Iterator[Masks | None]:
+    """The frames, with ``progress`` called after each and the time spent producing them
+    (decoding, segmenting) added to ``seconds["frames.<name>"]``."""
+    key = f"frames.{name}"
+    seconds.setdefault(key, 0.0)
+    source = iter(frames)
+    done = 0
+    while True:
+        t0 = time.perf_counter()
+        try:
+            masks = next(source)
+        except StopIteration:
+            return
+        finally:
+            seconds[key] += time.perf_counter() - t0
+        yield masks
+        done += 1
+        if progress is not None:
+            progress(name, done)
