@@ -380,6 +380,9 @@ class WorkerPool:
         self.completed = 0
         self.failed = 0
         self.skipped = 0
+        # worker seconds spent and walk seconds covered, for /metrics' real-time factor
+        self.processing_s = 0.0
+        self.processed_media_s = 0.0
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -479,6 +482,8 @@ class WorkerPool:
                 "completed": self.completed,
                 "failed": self.failed,
                 "skipped": self.skipped,
+                "processing_s": round(self.processing_s, 3),
+                "processed_media_s": round(self.processed_media_s, 3),
             }
 
     def worker_pids(self) -> list[int]:
@@ -540,6 +545,8 @@ class WorkerPool:
         if episode is None or episode.id != episode_id:
             logger.warning("worker %d: result for an episode it was not given", w.number)
             return
+        self.processing_s += time.monotonic() - w.since
+        self.processed_media_s += episode.duration_s
         if kind == "ok":
             self.completed += 1
             self._emit(
