@@ -133,6 +133,9 @@ class Health(BaseModel):
     cameras: list[CameraHealth]
     queue_depth: int
     workers: int
+    problems: list[str] = Field(
+        default_factory=list, description="why the status is degraded, one sentence each"
+    )
 
 
 class DaySummary(BaseModel):

@@ -30,7 +30,7 @@ from zoneinfo import ZoneInfo
 import cv2
 import numpy as np
 
-from gaitwatch.daemon import systemd
+from gaitwatch.daemon import journal, systemd
 from gaitwatch.daemon.capture import (
     ENDED,
     ERROR,
@@ -114,14 +114,16 @@ class Daemon:
         self.episodes_seen = 0
         self.frames_processed = 0
         self.started_at: float | None = None
+        self.exit_status = 0  # what `gaitwatch run` exits with after stop()
 
     # -- init steps --------------------------------------------------------------------------
 
     def init_storage(self) -> None:
-        from gaitwatch.storage.db import open_database
+        from gaitwatch.storage.db import check_writable, open_database
 
         path = self.config.storage.database
         path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        check_writable(path)  # SQLite would open it read-only and fail every write later
         self.database = open_database(path)
         logger.info("database %s open", path)
 
@@ -135,7 +137,15 @@ class Daemon:
         self.token = load_or_create_token(path)
 
     def init_writer(self) -> None:
-        self.writer = ResultWriter(self.database)
+        journal_file = journal.journal_path(self.config.storage.database)
+        held = journal.load(journal_file)
+        if held:
+            logger.warning(
+                "%d result(s) a previous run could not store are written first (from %s)",
+                len(held),
+                journal_file,
+            )
+        self.writer = ResultWriter(self.database, journal_file=journal_file, held=held)
 
     def init_workers(self) -> None:
         tracker = dict(self.config.workers.tracker)
@@ -340,8 +350,30 @@ class Daemon:
     # -- health ------------------------------------------------------------------------------
 
     def healthy_threads(self) -> bool:
+        """The pipeline and the writer run, and the writer can write: else no watchdog ping,
+        so systemd restarts a daemon whose results would only pile up."""
         alive = all(t.is_alive() for t in self._threads if t.name == "pipeline")
-        return alive and self.writer is not None and self.writer.is_alive()
+        return (
+            alive
+            and self.writer is not None
+            and self.writer.is_alive()
+            and self.writer.failing is None
+        )
+
+    def problems(self) -> list[str]:
+        """Why ``/health`` says degraded, one sentence each (no gait data)."""
+        out = []
+        if self.writer is not None:
+            if self.writer.failing is not None:
+                out.append(f"{self.writer.failing}; {self.writer.held()} result(s) held")
+            out.extend(self.writer.notices)
+            if self.writer.dropped:
+                out.append(f"{self.writer.dropped} result(s) dropped past the held limit")
+            if self.writer.ident is not None and not self.writer.is_alive():
+                out.append("the database writer thread stopped")
+        if any(t.name == "pipeline" and not t.is_alive() for t in self._threads):
+            out.append("the pipeline thread stopped")
+        return out
 
     def health(self) -> dict[str, Any]:
         """The /health body: camera states, fps, queue depth, workers; no gait data."""
@@ -352,13 +384,17 @@ class Daemon:
                 st["state"] = RECONNECTING  # not delivering yet
             cams.append(st)
         pool = self.pool.status() if self.pool is not None else {"alive": 0, "count": 0}
+        problems = self.problems()
         degraded = (
             any(c["state"] in (ERROR, RECONNECTING) for c in cams)
             or pool["alive"] < pool["count"]
             or not self.healthy_threads()
+            or bool(problems)
         )
         return {
             "status": "degraded" if degraded else "ok",
+            "problems": problems,
+            "storage": self.writer.status() if self.writer is not None else None,
             "version": _version(),
             "cameras": cams,
             "queue_depth": self.pool.queue_depth if self.pool is not None else 0,
@@ -417,6 +453,8 @@ class Daemon:
             self.pool.stop(timeout=self.config.workers.stop_timeout_s)
         if self.writer is not None and self.writer.ident is not None:
             self.writer.stop(timeout=30.0)
+            if self.writer.held():
+                self.exit_status = 1  # systemd (Restart=on-failure) starts again and writes them
         if self.api is not None:
             try:
                 self.api.stop()

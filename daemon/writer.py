@@ -1,19 +1,39 @@
-"""The one thread that writes to the database: episode results and nightly reports."""
+"""The one thread that writes to the database: episode results and nightly reports.
+
+A result is never dropped silently. A write that fails (full disk, read-only or immutable
+file, I/O error, the file deleted) keeps the result, in order with the ones after it, and
+is retried with back-off; while writes fail the writer is `failing` (the daemon's
+``/health`` turns ``degraded`` with the reason and the systemd watchdog is no longer fed),
+the held results are mirrored into the journal beside the database
+(`gaitwatch.daemon.journal`), and the log names each episode held. At stop, what is still
+held stays in the journal for the next start; where even that fails, each episode is
+logged as lost, and `lost` tells the daemon to exit non-zero.
+"""
 
 from __future__ import annotations
 
 import logging
 import queue
 import threading
+import time
+from collections import deque
 from collections.abc import Callable
 from datetime import UTC, datetime
+from pathlib import Path
 from typing import Any
 
+from gaitwatch.daemon import journal
 from gaitwatch.daemon.workers import EpisodeResult
 
 logger = logging.getLogger(__name__)
 
 _STOP = object()
+RETRY_FIRST_S = 0.5
+RETRY_MAX_S = 30.0
+# Results held while the database refuses them: 2000 is more than a day of walks, and
+# bounds the memory (a result is a few kB of numbers).
+MAX_HELD = 2000
+FILE_CHECK_S = 2.0  # how often an idle writer looks whether the database file is still there
 
 
 def episode_create(result: EpisodeResult) -> Any:
@@ -34,20 +54,77 @@ def episode_create(result: EpisodeResult) -> Any:
     )
 
 
+def describe(result: EpisodeResult) -> str:
+    """How the log names an episode: its number, camera and start (never a gait value)."""
+    start = datetime.fromtimestamp(result.start, UTC).isoformat(timespec="seconds")
+    return f"episode {result.episode_id} ({result.camera}, {start}, {result.status})"
+
+
+def _retryable(exc: BaseException) -> bool:
+    """Faults of the storage (disk full, I/O, read-only, file gone) rather than of the row."""
+    from sqlalchemy import exc as sa
+
+    from gaitwatch.storage.db import DatabaseFileError
+
+    if isinstance(exc, (sa.OperationalError, sa.TimeoutError, DatabaseFileError, OSError)):
+        return True
+    # the plain DatabaseError is "disk image is malformed" and kin; its subclasses
+    # (IntegrityError, DataError...) are about the row and would fail forever
+    return type(exc) is sa.DatabaseError
+
+
+def _failed_copy(result: EpisodeResult, why: str) -> EpisodeResult:
+    return EpisodeResult(
+        episode_id=result.episode_id,
+        camera=result.camera,
+        start=result.start,
+        end=result.end,
+        status="failed",
+        reason=f"result refused by storage: {why.splitlines()[0]}"[:200],
+    )
+
+
 class ResultWriter(threading.Thread):
     """Stores results in order, one transaction each; runs jobs (reports) in the same thread.
 
-    The queue is unbounded on purpose: a finished result is never dropped (results are
-    a few kB of numbers, so memory is not the concern it is for silhouettes).
+    Parameters
+    ----------
+    database : the `gaitwatch.storage.db.Database` written to.
+    journal_file : where held results are mirrored (None: memory only).
+    held : results a previous run left in the journal, stored first.
     """
 
-    def __init__(self, database: Any) -> None:
+    def __init__(
+        self,
+        database: Any,
+        *,
+        journal_file: Path | None = None,
+        held: list[EpisodeResult] | None = None,
+        retry_first_s: float = RETRY_FIRST_S,
+        retry_max_s: float = RETRY_MAX_S,
+    ) -> None:
         super().__init__(name="db-writer", daemon=True)
         self.database = database
+        self.journal_file = journal_file
         self._queue: queue.Queue[Any] = queue.Queue()
+        self._held: deque[EpisodeResult] = deque(held or [])
+        self._announced: set[int] = set()
+        self._retry_first_s = retry_first_s
+        self._retry_max_s = retry_max_s
+        self._delay = retry_first_s
+        self._next_try = 0.0
+        self._journal_ok = True
+        self._journaled = bool(held)
         self.written: dict[str, int] = {}
         self.errors = 0
         self.last_ids: list[int] = []
+        self.failing: str | None = None  # why writes fail now; None while they work
+        self.failing_since: float | None = None
+        self.notices: list[str] = []  # faults recovered from, kept for /health until restart
+        self.lost = 0  # results neither stored nor journaled (only ever set at stop)
+        self.dropped = 0  # results given up past MAX_HELD, each logged
+
+    # -- the interface of the other threads --------------------------------------------------
 
     def put(self, result: EpisodeResult) -> None:
         self._queue.put(result)
@@ -57,49 +134,210 @@ class ResultWriter(threading.Thread):
         self._queue.put(job)
 
     def pending(self) -> int:
-        return self._queue.qsize()
+        """Results not stored yet: queued, or held while the database refuses them."""
+        return self._queue.qsize() + len(self._held)
+
+    def held(self) -> int:
+        return len(self._held)
+
+    def status(self) -> dict[str, Any]:
+        """The writer's part of ``/health``: counts and reasons, no gait data."""
+        return {
+            "writing": self.failing is None,
+            "failing": self.failing,
+            "failing_since": self.failing_since,
+            "held": len(self._held),
+            "written": sum(self.written.values()),
+            "errors": self.errors,
+            "dropped": self.dropped,
+            "notices": list(self.notices),
+        }
 
     def stop(self, timeout: float = 10.0) -> None:
-        """Write everything queued, then end."""
+        """Write everything queued (one last try for what is held), then end."""
         self._queue.put(_STOP)
         self.join(timeout)
 
+    # -- the thread --------------------------------------------------------------------------
+
     def run(self) -> None:
         while True:
-            item = self._queue.get()
-            if item is _STOP:
-                return
+            wait = max(self._next_try - time.monotonic(), 0.0) if self._held else FILE_CHECK_S
             try:
-                if isinstance(item, EpisodeResult):
-                    self._write(item)
-                else:
-                    with self.database.session(write=True) as session:
-                        item(session)
-            except Exception:
-                self.errors += 1
-                logger.exception("database write failed")
+                item = self._queue.get(timeout=wait)
+            except queue.Empty:
+                item = None
+            if item is _STOP:
+                self._final()
+                return
+            if isinstance(item, EpisodeResult):
+                self._hold(item)
+            elif item is not None:
+                self._job(item)
+            if self._held and time.monotonic() >= self._next_try:
+                self._flush()
+            elif not self._held and item is None:
+                self._idle_check()
 
-    def _write(self, result: EpisodeResult) -> None:
-        from gaitwatch.storage.repository import record_episode
+    def _hold(self, result: EpisodeResult) -> None:
+        if len(self._held) >= MAX_HELD:
+            gone = self._held.popleft()
+            self.dropped += 1
+            logger.error(
+                "%s dropped: %d results already wait for the database (%s)",
+                describe(gone),
+                MAX_HELD,
+                self.failing,
+            )
+        self._held.append(result)
+        if self.failing is not None:
+            self._announce()
+            self._save_journal()
 
+    def _job(self, job: Callable[[Any], Any]) -> None:
+        try:
+            self._check_file()
+            with self.database.session(write=True) as session:
+                job(session)
+        except Exception:
+            # jobs are catch-ups (reports, retention): the next run redoes what this one missed
+            self.errors += 1
+            logger.exception("database job failed (it is redone at the next nightly run)")
+
+    def _flush(self) -> None:
+        while self._held:
+            result = self._held[0]
+            try:
+                self._store(result)
+            except Exception as exc:
+                self._failed(exc)
+                return
+            self._held.popleft()
+            self._announced.discard(result.episode_id)
+        if self.failing is not None:
+            logger.warning("database writes work again: every held result is stored")
+        self.failing = None
+        self.failing_since = None
+        self._delay = self._retry_first_s
+        if self._journaled:
+            self._save_journal()
+
+    def _failed(self, exc: Exception) -> None:
+        self.errors += 1
+        first = self.failing is None
+        self.failing = f"database writes fail: {str(exc).splitlines()[0][:200]}"
+        if first:
+            self.failing_since = time.time()
+        self._announce()
+        if not first:
+            logger.warning(
+                "%s (%d result(s) held, retry in %.1f s)",
+                self.failing,
+                len(self._held),
+                self._delay,
+            )
+        self._next_try = time.monotonic() + self._delay
+        self._delay = min(self._delay * 2, self._retry_max_s)
+        self._save_journal()
+
+    def _announce(self) -> None:
+        """Name each held episode once in the log, with why it waits."""
+        for result in self._held:
+            if result.episode_id not in self._announced:
+                self._announced.add(result.episode_id)
+                logger.error(
+                    "%s not stored yet: %s; held and retried", describe(result), self.failing
+                )
+
+    def _save_journal(self) -> None:
+        if self.journal_file is None:
+            return
+        try:
+            journal.save(self.journal_file, list(self._held))
+        except OSError as exc:
+            if self._journal_ok:
+                logger.error(
+                    "cannot keep the held results in %s either (%s): they wait in memory",
+                    self.journal_file,
+                    exc.strerror or exc,
+                )
+            self._journal_ok = False
+            return
+        self._journal_ok = True
+        self._journaled = bool(self._held)
+
+    def _final(self) -> None:
+        if self._held:
+            self._flush()
+        if not self._held:
+            return
+        self._save_journal()
+        for result in self._held:
+            if self._journal_ok and self.journal_file is not None:
+                logger.error(
+                    "%s not stored: kept in %s, written at the next start",
+                    describe(result),
+                    self.journal_file,
+                )
+            else:
+                self.lost += 1
+                logger.error(
+                    "%s LOST: %s, and no journal could hold it", describe(result), self.failing
+                )
+
+    # -- one write ---------------------------------------------------------------------------
+
+    def _idle_check(self) -> None:
+        try:
+            self._check_file()
+        except Exception as exc:
+            self._failed(exc)
+            return
+        if self.failing is not None:
+            logger.warning("the database can be written again")
+            self.failing = self.failing_since = None
+            self._delay = self._retry_first_s
+
+    def _check_file(self) -> None:
+        """A deleted or replaced database file is noticed, said, and opened anew."""
+        from gaitwatch.storage.db import DatabaseGoneError
+
+        try:
+            self.database.check_file()
+        except DatabaseGoneError as exc:
+            notice = (
+                f"{exc}; a new database was opened at {self.database.path} "
+                f"({datetime.now(UTC).isoformat(timespec='seconds')}): what the old file "
+                "held is not in it"
+            )
+            logger.error("%s", notice)
+            self.database.reopen()  # raises, and the write is retried, when that fails too
+            self.notices.append(notice)
+
+    def _store(self, result: EpisodeResult) -> None:
+        self._check_file()
         try:
             create = episode_create(result)
         except ValueError as exc:
             # a result storage refuses is still an episode: keep when it happened, and why
-            logger.error("episode %d: result refused by storage: %s", result.episode_id, exc)
-            create = episode_create(
-                EpisodeResult(
-                    episode_id=result.episode_id,
-                    camera=result.camera,
-                    start=result.start,
-                    end=result.end,
-                    status="failed",
-                    reason=f"result refused by storage: {str(exc).splitlines()[0]}"[:200],
-                )
-            )
-        with self.database.session(write=True) as session:
-            row_id = record_episode(session=session, episode=create)
+            logger.error("%s: result refused by storage: %s", describe(result), exc)
+            create = episode_create(_failed_copy(result, str(exc)))
+        try:
+            row_id = self._record(create)
+        except Exception as exc:
+            if _retryable(exc):
+                raise
+            logger.exception("%s: the database refused the row", describe(result))
+            create = episode_create(_failed_copy(result, str(exc)))
+            row_id = self._record(create)
         self.written[create.status] = self.written.get(create.status, 0) + 1
         self.last_ids.append(row_id)
         del self.last_ids[:-100]
         logger.info("episode %d stored as #%d (%s)", result.episode_id, row_id, create.status)
+
+    def _record(self, create: Any) -> int:
+        from gaitwatch.storage.repository import record_episode
+
+        with self.database.session(write=True) as session:
+            row_id: int = record_episode(session=session, episode=create)
+        return row_id

@@ -43,7 +43,58 @@ logging.getLogger("alembic.runtime.plugins").setLevel(logging.WARNING)
 
 MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
 DEFAULT_BUSY_TIMEOUT_S = 10.0
+# Connections kept open: the API's request threads (`gaitwatch.api.server.API_THREADS`) plus
+# the writer, the scheduler and a margin, so a request never waits on the pool (at 15, 80
+# concurrent clients got pool time-outs, issue 19).
+DEFAULT_POOL_SIZE = 24
 _BEGIN_OPTION = "gaitwatch_begin"
+
+
+class DatabaseFileError(OSError):
+    """The database file was deleted or replaced while it was open, or cannot be written."""
+
+
+class DatabaseGoneError(DatabaseFileError):
+    """The file at the database's path is not the one opened: deleted, or replaced."""
+
+
+def file_identity(path: Path) -> tuple[int, int] | None:
+    """``(st_dev, st_ino)`` of ``path``, or None when it does not exist."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return st.st_dev, st.st_ino
+
+
+def check_writable(path: Path) -> None:
+    """Refuse a database that could be opened but never written (read-only folder or file).
+
+    SQLite opens such a file read-only without complaint, and every write then fails;
+    the folder must be writable too, since SQLite creates ``-wal`` and ``-shm`` beside it.
+
+    Raises
+    ------
+    DatabaseFileError
+        Naming the path that is not writable and how to fix it.
+    """
+    if path.is_dir():
+        raise DatabaseFileError(
+            f"the database path {path} is a folder; set [storage] database to a file path "
+            "such as /var/lib/gaitwatch/gaitwatch.db"
+        )
+    folder = path.parent
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise DatabaseFileError(
+            f"cannot write in the database folder {folder} (read-only, or not owned by this "
+            "user); make it writable or set [storage] database to a writable folder"
+        )
+    for file in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
+        if file.exists() and not os.access(file, os.W_OK):
+            raise DatabaseFileError(
+                f"the database file {file} is not writable (read-only or immutable); "
+                "make it writable by this user"
+            )
 
 
 def _create_private_file(path: Path) -> None:
@@ -52,6 +103,10 @@ def _create_private_file(path: Path) -> None:
     SQLite creates its ``-wal`` and ``-shm`` files with the permissions of the database
     file, so they are private too.
     """
+    if path.is_dir():
+        raise DatabaseFileError(
+            f"the database path {path} is a folder; set [storage] database to a file path"
+        )
     if path.exists():
         mode = path.stat().st_mode & 0o777
         if mode & 0o077:
@@ -82,21 +137,63 @@ class Database:
         The database file; created mode 0600 when absent (its folder must exist).
     busy_timeout_s
         How long a statement waits for a lock held by another connection before failing.
+    pool_size
+        Connections kept open; no more are opened (a caller waits for a free one).
+
+    The file's identity (device and inode) is noted when it is opened: `check_file` tells
+    when the file at ``path`` was deleted or replaced since, and `reopen` starts over on
+    whatever file is there now.
     """
 
     def __init__(
-        self, path: str | os.PathLike[str], *, busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S
+        self,
+        path: str | os.PathLike[str],
+        *,
+        busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S,
+        pool_size: int = DEFAULT_POOL_SIZE,
     ):
         self.path = Path(path)
         self.busy_timeout_s = busy_timeout_s
+        self.pool_size = pool_size
+        self._connect()
+
+    def _connect(self) -> None:
         _create_private_file(self.path)
+        self.identity = file_identity(self.path)
         self.engine: Engine = create_engine(
             f"sqlite:///{self.path}",
-            connect_args={"timeout": busy_timeout_s, "check_same_thread": False},
+            connect_args={"timeout": self.busy_timeout_s, "check_same_thread": False},
+            pool_size=self.pool_size,
+            max_overflow=0,
+            pool_timeout=self.busy_timeout_s,
         )
         event.listen(self.engine, "connect", self._on_connect)
         event.listen(self.engine, "begin", _on_begin)
         self._write_engine = self.engine.execution_options(**{_BEGIN_OPTION: "IMMEDIATE"})
+
+    def check_file(self) -> None:
+        """Raise `DatabaseFileError` when the file at ``path`` is gone, is another file, or
+        cannot be written any more.
+
+        SQLite would go on writing into the deleted file (still open), so every later row
+        would vanish at the next start without a word.
+        """
+        now = file_identity(self.path)
+        if now is None:
+            raise DatabaseGoneError(f"the database file {self.path} was deleted while open")
+        if now != self.identity:
+            raise DatabaseGoneError(
+                f"the database file {self.path} was replaced by another file while open"
+            )
+        # An immutable -shm is mapped in memory: writing it kills the process with SIGBUS,
+        # so a file that became read-only is refused before SQLite touches it.
+        check_writable(self.path)
+
+    def reopen(self) -> None:
+        """Close every connection and open (creating and migrating it if absent) ``path`` again."""
+        self.engine.dispose()
+        self._connect()
+        upgrade(self)
 
     def _on_connect(self, dbapi_connection: sqlite3.Connection, _record: Any) -> None:
         # Let SQLAlchemy's "begin" event emit BEGIN, rather than pysqlite guessing.
@@ -141,6 +238,13 @@ class Database:
 
     def close(self) -> None:
         """Close every pooled connection (a checkpoint folds the WAL back into the file)."""
+        if self.path.exists():
+            try:
+                check_writable(self.path)
+            except DatabaseFileError as exc:
+                # the closing checkpoint would write the mapped -shm: SIGBUS when immutable
+                logger.error("%s: leaving the database without a checkpoint", exc)
+                return
         self.engine.dispose()
 
     def __enter__(self) -> Database:
@@ -195,10 +299,13 @@ def upgrade(database: Database, revision: str = "head") -> None:
 
 
 def open_database(
-    path: str | os.PathLike[str], *, busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S
+    path: str | os.PathLike[str],
+    *,
+    busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S,
+    pool_size: int = DEFAULT_POOL_SIZE,
 ) -> Database:
     """Open (creating it mode 0600 if needed) and migrate the database at ``path``."""
-    database = Database(path, busy_timeout_s=busy_timeout_s)
+    database = Database(path, busy_timeout_s=busy_timeout_s, pool_size=pool_size)
     try:
         upgrade(database)
     except Exception:

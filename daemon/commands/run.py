@@ -72,4 +72,4 @@ def run(args: argparse.Namespace) -> int:
             pass
     finally:
         daemon.stop()
-    return 0
+    return daemon.exit_status
