@@ -10,8 +10,10 @@ baseline_weeks=4, recent_days=7, clock=None) -> FastAPI``.
 - ``clock``: returns the current aware time (default ``datetime.now``); for tests and demos.
 
 Routes (INTERFACES.md section 6): ``/health``; under ``/api/v1``: ``/episodes``,
-``/episodes/{id}``, ``/summary``, ``/balance``, ``/reports/nightly``. Bad parameters get 422
-with one readable ``detail`` string (and pydantic's ``errors``); unknown ids 404.
+``/episodes/{id}``, ``/summary``, ``/balance``, ``/reports/nightly``, ``/trends``,
+``/reports/nightly/html``; ``/metrics`` (Prometheus, token); ``/`` the dashboard page. Bad
+parameters get 422 with one readable ``detail`` string (and pydantic's ``errors``); unknown
+ids 404.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
+from gaitwatch.api import metrics, trend_routes
+from gaitwatch.api.dashboard import mount_dashboard
 from gaitwatch.api.deps import ApiSettings, require_token
 from gaitwatch.api.routes import balance, episodes, reports, summary
 from gaitwatch.api.routes import health as health_routes
@@ -101,8 +105,13 @@ def create_app(
         422: {"model": ErrorOut, "description": "bad parameters"},
     }
     api = APIRouter(prefix=API_PREFIX, dependencies=[Depends(require_token)], responses=errors)
-    for module in (episodes, summary, balance, reports):
+    for module in (episodes, summary, balance, reports, trend_routes):
         api.include_router(module.router)
     app.include_router(health_routes.router)
     app.include_router(api)
+    # the box's counters (behind the token) and the caregiver's page (no data without it)
+    app.state.metrics_registry, requests = metrics.make_registry(health, app.version)
+    app.add_middleware(metrics.RequestCounter, counter=requests)
+    app.include_router(metrics.router)
+    mount_dashboard(app)
     return app

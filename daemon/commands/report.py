@@ -1,5 +1,7 @@
-"""``gaitwatch report [--date YYYY-MM-DD] [--config FILE | --database PATH] [--json]``: print
-the nightly risk report of a day for a person to read (or as JSON).
+"""``gaitwatch report [--date YYYY-MM-DD] [--config FILE | --database PATH] [--json]
+[--html OUT]``: print the nightly risk report of a day for a person to read (or as JSON);
+``--html OUT`` also writes it as a printable page with its trend plots
+(`gaitwatch.api.report_html`).
 
 The stored report is printed when the daemon has computed it; otherwise it is computed
 from the episodes on the spot (and not stored: the daemon is the only writer).
@@ -10,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import tomllib
 from datetime import date, datetime, timedelta, tzinfo
@@ -17,25 +20,13 @@ from pathlib import Path
 from typing import Any
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
+from gaitwatch.api.labels import LABELS
 from gaitwatch.storage.schemas import NightlyReport
 
 logger = logging.getLogger(__name__)
 
 HELP = "print the nightly risk report of a day from the database"
 
-#: (label, unit, digits) of each reported parameter.
-LABELS: dict[str, tuple[str, str, int]] = {
-    "speed_mps": ("walking speed", "m/s", 2),
-    "cadence_spm": ("cadence", "steps/min", 0),
-    "step_length_m": ("step length", "m", 2),
-    "stride_length_m": ("stride length", "m", 2),
-    "step_width_m": ("step width", "m", 2),
-    "stride_time_s": ("stride time", "s", 2),
-    "stride_time_cv_pct": ("stride-time variability", "%", 1),
-    "double_support_pct": ("double support", "% of cycle", 0),
-    "step_asymmetry_pct": ("step asymmetry", "%", 0),
-    "quality": ("tracking quality", "0..1", 2),
-}
 MARKS = {"alert": "!!", "warning": " !", "info": " -"}
 
 
@@ -64,6 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     source.add_argument("--database", metavar="PATH", help="the SQLite database file")
     parser.add_argument("--timezone", metavar="ZONE", help="IANA zone (default: config or system)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument(
+        "--html",
+        metavar="OUT",
+        help="also write the report with its trend plots as a printable HTML page to OUT",
+    )
 
 
 def _zone(name: str, where: str) -> ZoneInfo:
@@ -137,7 +133,7 @@ def format_report(report: NightlyReport, *, computed_now: bool = False) -> str:
         f"{'':32}{'this day':>10}{'baseline':>12}{'change':>10}   "
         f"(baseline: {base.get('episodes', 0)} walks, {base.get('from')} to {base.get('to')})"
     )
-    for key, (label, unit, digits) in LABELS.items():
+    for key, (label, unit, digits, _) in LABELS.items():
         change = report.changes.get(key, {})
         pct = change.get("change_pct")
         lines.append(
@@ -156,7 +152,7 @@ def format_report(report: NightlyReport, *, computed_now: bool = False) -> str:
     trend_parts = []
     for key, trend in report.trends.items():
         if key in LABELS and isinstance(trend, dict):
-            label, unit, digits = LABELS[key]
+            label, unit, digits, _ = LABELS[key]
             trend_parts.append(f"{label} {trend['slope_per_week']:+.{digits + 1}f} {unit} per week")
     if trend_parts:
         weeks = int(report.trends.get("window_days", 28)) // 7
@@ -166,6 +162,27 @@ def format_report(report: NightlyReport, *, computed_now: bool = False) -> str:
     if computed_now:
         lines += ["", "(computed now from the database; the daemon has not stored it yet)"]
     return "\n".join(lines)
+
+
+def _html_target(text: str) -> Path:
+    """Where ``--html`` writes; refused before any work when it cannot be written there."""
+    path = Path(text).expanduser()
+    if path.is_dir():
+        raise ReportError(f"--html {path} is a folder; give a file name such as report.html")
+    if not path.parent.is_dir():
+        raise ReportError(f"--html {path}: the folder {path.parent} does not exist; create it")
+    return path
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    """Write beside ``path`` then rename over it, so a reader never sees half a page."""
+    tmp = path.with_name(f".{path.name}.partial")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ReportError(f"cannot write --html {path}: {exc.strerror or exc}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -190,6 +207,7 @@ def run(args: argparse.Namespace) -> int:
             raise ReportError(
                 f"no database at {db_path}; check [storage] database or pass --database PATH"
             )
+        html_out = _html_target(args.html) if args.html else None
     except ReportError as exc:
         print(f"gaitwatch report: {exc}", file=sys.stderr)
         return 2
@@ -201,10 +219,19 @@ def run(args: argparse.Namespace) -> int:
             computed_now = report is None
             if report is None:
                 report = compute_nightly_report(session=session, day=day, tz=tz, store=False)
+            if html_out is not None:
+                from gaitwatch.api.report_html import nightly_report_html
+
+                _write_atomically(html_out, nightly_report_html(session=session, day=day, tz=tz))
+    except ReportError as exc:
+        print(f"gaitwatch report: {exc}", file=sys.stderr)
+        return 2
     finally:
         database.close()
     if args.json:
         print(json.dumps(json.loads(report_json(report)), indent=2, sort_keys=True))
     else:
         print(format_report(report, computed_now=computed_now))
+    if html_out is not None:
+        print(f"printable report written to {html_out}", file=sys.stderr)
     return 0

@@ -70,6 +70,9 @@ def test_openapi_lists_every_route_and_no_binary(anonymous: httpx.Client) -> Non
         "/api/v1/summary",
         "/api/v1/balance",
         "/api/v1/reports/nightly",
+        "/api/v1/reports/nightly/html",
+        "/api/v1/trends",
+        "/metrics",
     }
     assert '"binary"' not in response.text and "image/" not in response.text
     assert spec["components"]["securitySchemes"]["HTTPBearer"]["scheme"] == "bearer"
