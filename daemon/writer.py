@@ -148,6 +148,7 @@ class ResultWriter(threading.Thread):
             "failing_since": self.failing_since,
             "held": len(self._held),
             "written": sum(self.written.values()),
+            "written_by_status": dict(self.written),  # for /metrics' episodes_total{status}
             "errors": self.errors,
             "dropped": self.dropped,
             "notices": list(self.notices),
