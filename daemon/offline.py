@@ -8,10 +8,8 @@ frame, and nothing of a frame is written anywhere.
 from __future__ import annotations
 
 import logging
-import time
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,11 +17,10 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from gaitwatch.tracker import Tracker, TrackerConfig, TrackResult
 from gaitwatch.tracker.camera import CalibrationError, Camera, parse_calibration
-from gaitwatch.tracker.floor_level import MAX_LEVEL_DEG, TILT_WARN_DEG, Levelling, level_cameras
-from gaitwatch.tracker.hindsight import track_frames
+from gaitwatch.tracker.floor_level import MAX_LEVEL_DEG, TILT_WARN_DEG, Levelling
 from gaitwatch.tracker.joints import JOINTS
-from gaitwatch.tracker.pipeline import FrameEstimate, SequenceTracker, TrackerConfig
 from gaitwatch.tracker.silhouette import SilhouetteExtractor
 from gaitwatch.tracker.view_check import VIEWS_APART_M, ViewAgreement
 
@@ -104,41 +101,6 @@ def load_background(path: Path, camera: Camera) -> NDArray[np.uint8]:
             f"{camera.size[0]}x{camera.size[1]}"
         )
     return img
-
-
-@dataclass
-class TrackedFrame:
-    """One tracked frame of the analysis."""
-
-    index: int
-    estimate: FrameEstimate
-
-
-def find_runs(indices: Sequence[int], max_gap: int, min_length: int) -> list[tuple[int, int]]:
-    """Runs of frame indices (first, last) whose gaps are at most ``max_gap`` frames."""
-    runs: list[tuple[int, int]] = []
-    for i in indices:
-        if runs and i - runs[-1][1] <= max_gap + 1:
-            runs[-1] = (runs[-1][0], i)
-        else:
-            runs.append((i, i))
-    return [r for r in runs if r[1] - r[0] + 1 >= min_length]
-
-
-def episode_points(
-    tracked: Sequence[TrackedFrame], first: int, last: int
-) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64]]:
-    """Trajectories (T, 3) of frames first..last, NaN where untracked, and per-frame weights."""
-    T = last - first + 1
-    pts = {n: np.full((T, 3), np.nan) for n in JOINTS}
-    w = np.full(T, np.nan)
-    for tf in tracked:
-        if first <= tf.index <= last:
-            k = tf.index - first
-            for n in JOINTS:
-                pts[n][k] = tf.estimate.points[n]
-            w[k] = tf.estimate.overlap
-    return pts, w
 
 
 def log_levelling(levelling: Levelling, what: str) -> None:
@@ -253,98 +215,69 @@ def analyze_videos(
     def extractors() -> list[SilhouetteExtractor]:
         return [SilhouetteExtractor(background=img) for img in images]
 
-    config = tracker_config or TrackerConfig()
     counts: dict[str, int] = {}
-    t0 = time.perf_counter()
 
-    def levelling_frames() -> Iterator[list[NDArray[np.bool_]] | None]:
-        for done, masks in enumerate(segmented_frames(videos, cameras, extractors(), counts)):
-            if level_progress is not None:
-                level_progress(done + 1, n_frames)
-            yield masks
+    def frames() -> Iterator[list[NDArray[np.bool_]] | None]:
+        return segmented_frames(videos, cameras, extractors(), counts)
 
-    levelling = level_cameras(cameras, levelling_frames(), height_m, config)
-    log_levelling(levelling, f"camera [{cameras[0].table}]")
-    t_seg = time.perf_counter() - t0
-    tracker = SequenceTracker(levelling.cameras, height_m, config, rng)
-    tracked: list[TrackedFrame] = []
-    segmenting = 0.0
-    agreement = ViewAgreement(cameras, config.min_person_px)
+    def report(name: str, done: int) -> None:
+        follow = level_progress if name == "levelling" else progress
+        if follow is not None:
+            follow(done, n_frames)
 
-    def timed_frames() -> Iterator[list[NDArray[np.bool_]] | None]:
-        # decoding and segmenting happen in here, the tracking between the yields
-        nonlocal segmenting
-        frames = iter(segmented_frames(videos, cameras, extractors(), counts))
-        done = 0
-        while True:
-            t1 = time.perf_counter()
-            try:
-                masks = next(frames)
-            except StopIteration:
-                return
-            finally:
-                segmenting += time.perf_counter() - t1
-            agreement.observe(masks)
-            yield masks
-            done += 1
-            if progress is not None:
-                progress(done, n_frames)
-
-    t0 = time.perf_counter()
-    for index, est in enumerate(track_frames(tracker, timed_frames())):
-        if est is not None:
-            tracked.append(TrackedFrame(index, est))
-    t_track = time.perf_counter() - t0 - segmenting
+    result = Tracker(tracker_config).track(
+        frames, cameras, height_m, rate, rng=rng, progress=report
+    )
+    log_levelling(result.levelling, f"camera [{cameras[0].table}]")
     order = ", ".join(f"[{cam.table}]" for cam in cameras)
     log_view_agreement(
-        agreement, "analyze", f"are the videos given in the calibration's order ({order})?"
+        result.view_check, "analyze", f"are the videos given in the calibration's order ({order})?"
     )
-    t_seg += segmenting
     if timings is not None:
-        timings.update(
-            segment_s=t_seg, track_s=t_track, likelihoods=float(tracker.likelihood_evaluations)
-        )
+        segment_s = result.seconds["frames.levelling"] + result.seconds["frames.tracking"]
+        track_s = result.seconds["floor_level"] + result.seconds["tracking"]
+        timings.update(segment_s=segment_s, track_s=track_s, likelihoods=float(result.likelihoods))
+        timings.update({k: v for k, v in result.seconds.items() if k.startswith("stage.")})
     if counts["read"] == 0:
         raise AnalyzeError(f"video {videos[0]}: no frame could be decoded")
-    if not tracked:
+    if not result.tracked:
         raise AnalyzeError(
             f"no person found in {', '.join(str(v) for v in videos)}: nobody moved in front of a "
             "learnt background (give --background IMAGE if the person is there from the first "
             "frame)"
         )
     return build_result(
-        tracked, cameras, height_m, rate, frames_read=counts["read"], corrupt=counts["corrupt"]
+        result, cameras, height_m, frames_read=counts["read"], corrupt=counts["corrupt"]
     )
 
 
 def build_result(
-    tracked: Sequence[TrackedFrame],
+    result: TrackResult,
     cameras: list[Camera],
     height_m: float,
-    fps: float,
     *,
     frames_read: int,
     corrupt: int = 0,
 ) -> dict[str, Any]:
-    """The analyze JSON: frames with points and DOFs, and one gait object per walking run."""
-    from gaitwatch.tracker.gait import analyze_gait
-
+    """The analyze JSON: frames with points and DOFs, the levelling applied, and one gait
+    object per walking bout."""
+    fps = result.fps
     frames = [
         {
-            "index": tf.index,
-            "t": round(tf.index / fps, 6),
-            "weight": round(tf.estimate.overlap, 4),
-            "points": {n: [round(float(v), 5) for v in tf.estimate.points[n]] for n in JOINTS},
-            "dof": [round(float(v), 4) for v in tf.estimate.dof],
+            "index": i,
+            "t": round(i / fps, 6),
+            "weight": round(est.overlap, 4),
+            "points": {n: [round(float(v), 5) for v in est.points[n]] for n in JOINTS},
+            "dof": [round(float(v), 4) for v in est.dof],
         }
-        for tf in tracked
+        for i, est in enumerate(result.estimates)
+        if est is not None
     ]
-    episodes = []
-    runs = find_runs([tf.index for tf in tracked], max_gap=int(0.5 * fps), min_length=int(fps))
-    for first, last in runs:
-        pts, w = episode_points(tracked, first, last)
-        gait = analyze_gait(pts, fps, weights=w)
-        episodes.append({"start_frame": first, "end_frame": last, "gait": gait.parameters})
+    episodes = [
+        {"start_frame": b.first, "end_frame": b.last, "gait": b.gait.parameters}
+        for b in result.bouts()
+    ]
+    lev = result.levelling
     return {
         "version": 1,
         "fps": fps,
@@ -353,6 +286,11 @@ def build_result(
         "joints": list(JOINTS),
         "frames_read": frames_read,
         "corrupt_frames": corrupt,
+        "floor_level": {
+            "offset_rows": None if lev.offset_rows is None else round(lev.offset_rows, 2),
+            "tilt_deg": None if lev.tilt_deg is None else round(lev.tilt_deg, 3),
+            "applied": lev.applied,
+        },
         "frames": frames,
         "episodes": episodes,
     }

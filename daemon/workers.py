@@ -22,7 +22,7 @@ import multiprocessing as mp
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, is_dataclass, replace
 from multiprocessing.connection import Connection, wait
 from typing import Any
@@ -56,7 +56,7 @@ IPF_KEYS = ("M", "interval_deg", "grid_points", "noise_per", "grounded")
 
 def tracker_config(overrides: Mapping[str, Any]) -> Any:
     """A `TrackerConfig` from the ``[workers.tracker]`` table; ValueError names a bad key."""
-    from gaitwatch.tracker.pipeline import TrackerConfig
+    from gaitwatch.tracker import TrackerConfig
 
     unknown = sorted(set(overrides) - set(TRACKER_KEYS) - set(IPF_KEYS))
     if unknown:
@@ -151,51 +151,43 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     Returns ``{"gait", "steps", "strides", "quality", "frames_tracked"}``.
     """
     from gaitwatch.daemon.offline import log_levelling, log_view_agreement
-    from gaitwatch.tracker.floor_level import level_cameras
-    from gaitwatch.tracker.gait import analyze_gait
-    from gaitwatch.tracker.hindsight import track_frames
-    from gaitwatch.tracker.joints import JOINTS
-    from gaitwatch.tracker.pipeline import SequenceTracker
-    from gaitwatch.tracker.view_check import ViewAgreement
+    from gaitwatch.tracker import Tracker
+    from gaitwatch.tracker.tracker import BOUT_MIN_S, measure_bouts
 
     started = time.monotonic()
-    rng = np.random.default_rng([ctx.seed, episode.id])
-    config = tracker_config(ctx.tracker)
     T = episode.frames
-    levelling = level_cameras(
-        ctx.cameras, (episode.unpack(i) for i in range(T)), ctx.height_m, config
+    result = Tracker(tracker_config(ctx.tracker)).track(
+        lambda: (episode.unpack(i) for i in range(T)),
+        ctx.cameras,
+        ctx.height_m,
+        episode.fps,
+        seed=[ctx.seed, episode.id],
     )
-    log_levelling(levelling, f"episode {episode.id}")
-    tracker = SequenceTracker(levelling.cameras, ctx.height_m, config, rng=rng)
-    points = {name: np.full((T, 3), np.nan) for name in JOINTS}
-    weights = np.zeros(T)
-    overlaps = []
-    agreement = ViewAgreement(levelling.cameras, config.min_person_px)
-
-    def frames() -> Iterator[list[NDArray[np.bool_]]]:
-        for i in range(T):
-            masks = episode.unpack(i)
-            agreement.observe(masks)
-            yield masks
-
-    estimates = track_frames(tracker, frames())
-    for i, est in enumerate(estimates):
-        if est is None:
-            continue
-        for name in JOINTS:
-            points[name][i] = est.points[name]
-        weights[i] = est.weight
-        overlaps.append(getattr(est, "overlap", est.weight))
+    log_levelling(result.levelling, f"episode {episode.id}")
     log_view_agreement(
-        agreement,
+        result.view_check,
         f"episode {episode.id}",
         "does each [[cameras]] entry name its own calibration_table?",
     )
+    points, weights = result.trajectories()
+    overlaps = [est.overlap for est in result.estimates if est is not None]
     tracked = len(overlaps)
     if tracked < 2:
         raise RuntimeError(f"the tracker found the person in {tracked} of {T} frames")
     points, weights = uniform_time(points, weights, episode.times, episode.fps)
-    analysis = analyze_gait(points, episode.fps, weights=weights)
+    bouts = measure_bouts(points, weights, episode.fps)
+    if not bouts:
+        raise RuntimeError(
+            f"no walking bout of {BOUT_MIN_S:g} s or more: the person was tracked in {tracked} "
+            f"of {T} frames"
+        )
+    # one walk is one episode; should tracking gaps have cut it, its longest bout speaks for it
+    analysis = max(bouts, key=lambda b: b.last - b.first).gait
+    if len(bouts) > 1:
+        logger.warning(
+            "episode %s: %d walking bouts apart by tracking gaps; measured the longest",
+            episode.id, len(bouts),
+        )  # fmt: skip
     gait = dict(analysis.parameters)
     quality = gait.get("quality")
     if quality is None or not np.isfinite(quality):
@@ -264,7 +256,7 @@ def warm_up_tracker(ctx: WorkerContext) -> Any:
     its duration instead of 0.9x) nor to its timeout.
     """
     from gaitwatch.tracker.body_model import BodyModel
-    from gaitwatch.tracker.pipeline import SequenceTracker
+    from gaitwatch.tracker.pipeline import SequenceTracker  # one frame at a time, no pass
     from gaitwatch.tracker.render import project_capsules, render_mask
 
     cam0 = ctx.cameras[0]

@@ -104,24 +104,29 @@ class TrackResult:
             w[k] = est.overlap
         return pts, w
 
-    def runs(self) -> list[tuple[int, int]]:
-        """Runs of tracked frames (first, last) split by gaps over `BOUT_MAX_GAP_S`, of at
-        least `BOUT_MIN_S`."""
-        return find_runs(
-            self.tracked,
-            max_gap=int(BOUT_MAX_GAP_S * self.fps),
-            min_length=int(BOUT_MIN_S * self.fps),
-        )
-
     def bouts(self) -> list[Bout]:
-        """Each run's gait (`gait.analyze_gait` on its points, weighed by the overlaps)."""
-        from gaitwatch.tracker.gait import analyze_gait
+        """The walking bouts of the tracked frames, each measured (`measure_bouts`)."""
+        points, weights = self.trajectories()
+        return measure_bouts(points, weights, self.fps)
 
-        out = []
-        for first, last in self.runs():
-            pts, w = self.trajectories(first, last)
-            out.append(Bout(first, last, analyze_gait(pts, self.fps, weights=w)))
-        return out
+
+def measure_bouts(
+    points: dict[str, NDArray[np.float64]], weights: NDArray[np.float64], fps: float
+) -> list[Bout]:
+    """Runs of tracked frames (NaN where untracked) split by gaps over `BOUT_MAX_GAP_S`, of at
+    least `BOUT_MIN_S`, each measured by `gait.analyze_gait` weighed by ``weights``.
+
+    ``points`` (T, 3) per joint are sampled at the uniform rate ``fps``.
+    """
+    from gaitwatch.tracker.gait import analyze_gait
+
+    tracked = np.flatnonzero(np.isfinite(points["sacrum"][:, 0])).tolist()
+    runs = find_runs(tracked, max_gap=int(BOUT_MAX_GAP_S * fps), min_length=int(BOUT_MIN_S * fps))
+    out = []
+    for first, last in runs:
+        pts = {name: P[first : last + 1] for name, P in points.items()}
+        out.append(Bout(first, last, analyze_gait(pts, fps, weights=weights[first : last + 1])))
+    return out
 
 
 def find_runs(indices: Sequence[int], max_gap: int, min_length: int) -> list[tuple[int, int]]:
