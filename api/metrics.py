@@ -41,6 +41,7 @@ from fastapi.responses import Response
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, Counter, generate_latest
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
 from prometheus_client.registry import Collector
+from starlette.routing import Mount
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from gaitwatch.api.deps import require_token
@@ -155,6 +156,27 @@ class DaemonCollector(Collector):
         yield from (frames, dropped, corrupt, reconnects, fps, state)
 
 
+def route_label(scope: Scope) -> str:
+    """The route template of a routed request: its path with each path parameter's segment
+    put back as ``{name}`` (``/api/v1/episodes/{episode_id}``); ``unmatched`` for no route.
+
+    Rebuilt from the path rather than read from the route object, whose ``path`` is relative
+    to the router it was declared in.
+    """
+    route = scope.get("route")
+    if route is None:
+        return "unmatched"
+    if isinstance(route, Mount):  # static files: one label for the whole folder
+        return f"{route.path}/{{path}}"
+    segments = str(scope.get("path", "")).split("/")
+    for name, value in dict(scope.get("path_params") or {}).items():
+        for i in range(len(segments) - 1, -1, -1):
+            if segments[i] == str(value):
+                segments[i] = f"{{{name}}}"
+                break
+    return "/".join(segments)
+
+
 class RequestCounter:
     """ASGI middleware counting answered requests by route template and status code."""
 
@@ -169,9 +191,7 @@ class RequestCounter:
 
         async def counting_send(message: Message) -> None:
             if message["type"] == "http.response.start":
-                route = scope.get("route")
-                path = getattr(route, "path", None) or "unmatched"
-                self.counter.labels(route=path, code=str(message["status"])).inc()
+                self.counter.labels(route=route_label(scope), code=str(message["status"])).inc()
             await send(message)
 
         await self.app(scope, receive, counting_send)
