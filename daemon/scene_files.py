@@ -233,6 +233,8 @@ def mocap_scene_files(
     lead_in_s: float = 1.0,
     size: tuple[int, int] = (640, 480),
     force_plates: str | Path | None = None,
+    stoop_deg: float = 0.0,
+    distance_m: float | None = None,
 ) -> ScenePaths:
     """Render a motion-capture trial as a test scene and write it under `out_dir`.
 
@@ -244,9 +246,15 @@ def mocap_scene_files(
 
     Parameters
     ----------
-    body : {'default', 'heavy'}
-        The rendered body shape (`BodyShape`, `BodyShape.heavy`), scaled to the
-        trial's height.
+    body : {'default', 'heavy', 'thin'}
+        The rendered body shape (`BodyShape`, `BodyShape.heavy`, `BodyShape.thin`),
+        scaled to the trial's height.
+    stoop_deg : float
+        The trunk, arms and head leant forward by this many degrees about the
+        hips (`scene_setups.stoop`): a stooped walker, unlike the model's upright trunk.
+    distance_m : float, optional
+        The side view's distance from the walkway (default `side_view`'s 3.6 m);
+        its focal length is kept, so a farther walker is smaller in the image.
     calibration_error : bool
         Write a calibration off by 0.5 deg and 10 mm per camera
         (`scene_setups.perturb`) instead of the true one.
@@ -261,14 +269,15 @@ def mocap_scene_files(
         estimate_height,
         perturb,
         side_view,
+        stoop,
         two_views,
         walkway_walk,
     )
 
     if setup not in SETUPS:
         raise ValueError(f"setup must be one of {SETUPS}, got {setup!r}")
-    if body not in ("default", "heavy"):
-        raise ValueError(f"body must be 'default' or 'heavy', got {body!r}")
+    if body not in ("default", "heavy", "thin"):
+        raise ValueError(f"body must be 'default', 'heavy' or 'thin', got {body!r}")
     trial = load_trial(trial_path)
     height = estimate_height(trial.points)
     points = walkway_walk(
@@ -279,13 +288,21 @@ def mocap_scene_files(
         seconds=seconds,
         height_m=height,
     )
+    upright = points  # a stooped person states their standing height
+    if stoop_deg:
+        points = stoop(points, stoop_deg)
     rng = np.random.default_rng(seed)
-    cams = (
-        [side_view(size, person_height_m=height)]
-        if setup == "side"
-        else two_views(size, person_height_m=height)
-    )
-    shape = BodyShape.heavy(height) if body == "heavy" else BodyShape().scaled(height)
+    if setup == "side" and distance_m is not None:
+        # the default camera's focal length, moved back: the walker is smaller in the image
+        fraction = 0.68 * 3.6 / distance_m
+        cams = [side_view(size, person_height_m=height, distance_m=distance_m,
+                          person_fraction=fraction)]  # fmt: skip
+    elif setup == "side":
+        cams = [side_view(size, person_height_m=height)]
+    else:
+        cams = two_views(size, person_height_m=height)
+    shapes = {"heavy": BodyShape.heavy, "thin": BodyShape.thin}
+    shape = shapes[body](height) if body in shapes else BodyShape().scaled(height)
     # The height a person would state is that of the figure drawn: the top of
     # the head and hair over the floor (the renderer puts the hair's top
     # 1.1 head radii above the head point). Trials without head markers get a
@@ -295,8 +312,8 @@ def mocap_scene_files(
     # The floor under the figure is its lowest foot point (heel or toe marker,
     # whichever is lower: a heel marker sits centimetres up the shoe), where
     # the shoe's sole is drawn.
-    feet = np.fmin.reduce([points[f"{s}_{p}"][:, 2] for s in "lr" for p in ("heel", "toe")])
-    stated = float(np.nanmedian(points["head"][:, 2] - feet) + 1.1 * shape.head[2])
+    feet = np.fmin.reduce([upright[f"{s}_{p}"][:, 2] for s in "lr" for p in ("heel", "toe")])
+    stated = float(np.nanmedian(upright["head"][:, 2] - feet) + 1.1 * shape.head[2])
     scene = render_scene(points, cams, rng=rng, body=shape, lead_in_frames=round(lead_in_s * fps))
     told = [perturb(c, rng) for c in cams] if calibration_error else None
     events: dict[str, list[float]] = {}
@@ -322,5 +339,7 @@ def mocap_scene_files(
             "seed": seed,
             "body": body,
             "calibration_error": calibration_error,
+            "stoop_deg": stoop_deg,
+            "distance_m": distance_m,
         },
     )

@@ -125,6 +125,13 @@ class BodyShape:
             hair=(150, 150, 150),
         ).scaled(height_m, limbs=1.2, torso=1.3)
 
+    @classmethod
+    def thin(cls, height_m: float = 1.72) -> BodyShape:
+        """A slight build in light clothes, thinner than the tracker's thinnest build."""
+        return replace(
+            cls(), shirt=(190, 190, 180), trousers=(150, 120, 90), hair=(200, 200, 200)
+        ).scaled(height_m, limbs=0.82, torso=0.8)
+
 
 @dataclass(frozen=True)
 class Box:

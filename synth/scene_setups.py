@@ -214,6 +214,44 @@ def belt_velocity(points: Mapping[str, NDArray[np.floating]], fps: float) -> Arr
     return -np.median(np.concatenate(vel), axis=0)
 
 
+#: The points a stoop leans forward with the trunk.
+UPPER_BODY = (
+    "neck",
+    "head",
+    "l_shoulder",
+    "r_shoulder",
+    "l_elbow",
+    "r_elbow",
+    "l_wrist",
+    "r_wrist",
+)
+
+
+def stoop(points: Mapping[str, NDArray[np.floating]], degrees: float) -> dict[str, Array]:
+    """The walk with the trunk leant ``degrees`` forward about the hips, as a stooped walker's.
+
+    Each frame's upper-body points turn about the axis through the sacrum
+    that is horizontal and across the direction of travel (the sacrum's
+    path over the walk), so the head comes forward and down.
+    """
+    out = {k: np.array(v, np.float64) for k, v in points.items()}
+    sacrum = out["sacrum"]
+    d = np.nanmedian(np.diff(sacrum[:, :2], axis=0), axis=0)
+    if not np.all(np.isfinite(d)) or np.hypot(*d) < 1e-6:
+        d = np.array([1.0, 0.0])
+    fwd = np.array([d[0], d[1], 0.0]) / np.hypot(*d)
+    up = np.array([0.0, 0.0, 1.0])
+    a = np.radians(degrees)
+    for name in UPPER_BODY:
+        rel = out[name] - sacrum
+        along, height = rel @ fwd, rel @ up
+        rest = rel - along[:, None] * fwd - height[:, None] * up
+        new_along = along * np.cos(a) + height * np.sin(a)
+        new_height = -along * np.sin(a) + height * np.cos(a)
+        out[name] = sacrum + rest + new_along[:, None] * fwd + new_height[:, None] * up
+    return out
+
+
 def estimate_height(points: Mapping[str, NDArray[np.floating]]) -> float:
     """Body height (m) from leg length: thigh + shank = 0.491 H (Winter 2009, fig. 4.1)."""
     legs = []

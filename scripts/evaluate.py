@@ -1,0 +1,257 @@
+"""The tracker's evaluation harness: trials x variants x set-ups x seeds -> one table.
+
+Every scene is rendered once (cached under ``.cache/scenes``), then tracked by
+`gaitwatch analyze`'s own path (`daemon.offline.analyze_videos`, the shipped
+`TrackerConfig()` unless ``--config`` overrides it) with the height a person
+would state: the drawn figure's standing height rounded to the centimetre,
+plus a per-seed error drawn uniformly within ``--height-error-cm``.
+
+Per run it reports coverage (frames tracked of those with the person in
+view), the lower-body error swap-tolerant and with the true labels, each
+joint's error, the root's depth bias and spread along the first camera's
+viewing direction, the gait parameters' errors against the same computation
+on the scene's own 3D points, and the likelihoods per frame.
+
+Examples::
+
+    .venv/bin/python scripts/evaluate.py --trials normative --setups side --seeds 0 1
+    .venv/bin/python scripts/evaluate.py --trials all --variants heavy stooped thin far \\
+        --seeds 6 7 --markdown docs/tracker-evaluation.md
+
+Variants (each one what the tracker cannot assume): ``plain`` (the trial's
+body, a 0.5 degree / 10 mm calibration error), ``exact`` (the same with the
+true calibration), ``heavy`` and ``thin`` bodies, ``stooped`` (trunk 20
+degrees forward), ``far`` (side view from 7 m, walk lengthened to 10 s). The
+mocap trials need ``../shared/data``; ``normative`` (the built-in walk) does not.
+Seeds 0-5 were those tuned on in earlier rounds; report on others.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from gaitwatch.daemon.offline import analyze_videos, load_calibration_file  # noqa: E402
+from gaitwatch.daemon.scene_files import mocap_scene_files  # noqa: E402
+from gaitwatch.synth.accuracy import lower_body_error  # noqa: E402
+from gaitwatch.tracker import TrackerConfig  # noqa: E402
+from gaitwatch.tracker.gait import analyze_gait  # noqa: E402
+from gaitwatch.tracker.joints import LOWER_BODY, mirror_name  # noqa: E402
+from tests.utils.scenes import (  # noqa: E402
+    FORCE_PLATES,
+    MOCAP_DIR,
+    RENDER_VERSION,
+    WALKING_TRIALS,
+    _cached,
+    normative_scene,
+)
+
+VARIANTS: dict[str, dict[str, Any]] = {
+    "plain": {"calibration_error": True},
+    "exact": {},
+    "heavy": {"calibration_error": True, "body": "heavy"},
+    "thin": {"calibration_error": True, "body": "thin"},
+    "stooped": {"calibration_error": True, "stoop_deg": 20.0},
+    "far": {"calibration_error": True, "distance_m": 7.0, "seconds": 10.0},
+}
+GAIT_KEYS = ("cadence_spm", "speed_mps", "step_length_m", "stride_length_m", "double_support_pct")
+
+
+@dataclass(frozen=True)
+class Run:
+    trial: str
+    variant: str
+    setup: str
+    seed: int
+
+
+def scene(run: Run) -> tuple[Any, dict[str, Any]]:
+    """The rendered scene of a run (cached) and its ground truth."""
+    if run.trial == "normative":
+        if run.variant != "plain":
+            raise SystemExit("the built-in walk has only the 'plain' variant")
+        return normative_scene(run.setup, seed=run.seed)
+    opts = dict(VARIANTS[run.variant])
+    if "distance_m" in opts and run.setup != "side":
+        raise SystemExit(f"variant {run.variant!r} is a side view only")
+    path = MOCAP_DIR / run.trial
+    if not path.is_file():
+        raise SystemExit(f"no trial {path} (needs ../shared/data beside the repository)")
+    seconds = opts.pop("seconds", 6.0)
+    key = (
+        f"eval-{path.stem}-{run.variant}-{run.setup}-{seconds:g}s-seed{run.seed}"
+        f"-v{RENDER_VERSION}"
+    )
+    plates = MOCAP_DIR / FORCE_PLATES[path.stem] if path.stem in FORCE_PLATES else None
+    return _cached(
+        key,
+        lambda out: mocap_scene_files(
+            path, out, setup=run.setup, seconds=seconds, seed=run.seed, force_plates=plates,
+            **opts,
+        ),  # fmt: skip
+    )
+
+
+def stated_height(drawn_m: float, seed: int, error_cm: float) -> float:
+    """What the person would say: their height to the centimetre, off by up to ``error_cm``."""
+    rng = np.random.default_rng([seed, 1789])
+    return round(drawn_m + rng.uniform(-error_cm, error_cm) / 100.0, 2)
+
+
+def evaluate(run: Run, config: TrackerConfig, height_error_cm: float) -> dict[str, Any]:
+    paths, truth = scene(run)
+    cams = load_calibration_file(paths.calibration)
+    height = stated_height(float(truth["height_m"]), run.seed, height_error_cm)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    result = analyze_videos(
+        paths.videos, cams, height, tracker_config=config,
+        rng=np.random.default_rng(run.seed), timings=timings,
+    )  # fmt: skip
+    took = time.perf_counter() - t0
+    true_pts: Mapping[str, np.ndarray] = truth["points"]
+    n = next(iter(true_pts.values())).shape[0]
+    est = {k: np.full((n, 3), np.nan) for k in true_pts}
+    for f in result["frames"]:
+        if f["index"] < n:
+            for k, v in f["points"].items():
+                est[k][f["index"]] = v
+    in_view = np.zeros(n, bool)  # the sacrum within the image, 5 % from its edges
+    for cam in cams:
+        uv = cam.project(np.nan_to_num(true_pts["sacrum"], nan=1e6))
+        w, h = cam.size
+        inside = (uv[:, 0] > 0.05 * w) & (uv[:, 0] < 0.95 * w) & (uv[:, 1] > 0) & (uv[:, 1] < h)
+        in_view |= inside & np.isfinite(true_pts["sacrum"][:, 0])
+    tracked = np.isfinite(est["sacrum"][:, 0]) & in_view
+    side = run.setup == "side"
+    err_true = lower_body_error(est, true_pts)
+    err_swap = lower_body_error(est, true_pts, allow_swap=True)
+    # per joint, in the labelling each frame scores better with (side) or the true one
+    swapped = side & (err_swap < err_true - 1e-12)
+    joints = {}
+    for name in LOWER_BODY:
+        own = np.linalg.norm(est[name] - true_pts[name], axis=1)
+        other = np.linalg.norm(est[mirror_name(name)] - true_pts[name], axis=1)
+        e = np.where(swapped, other, own)
+        joints[name] = float(np.nanmean(e[tracked])) if tracked.any() else None
+    axis = cams[0].R[2][:2] / np.linalg.norm(cams[0].R[2][:2])
+    depth = (est["sacrum"][:, :2] - true_pts["sacrum"][:, :2]) @ axis
+    depth = depth[tracked]
+    # gait: the longest measured bout against the same computation on the truth's frames
+    gait_err: dict[str, float | None] = dict.fromkeys(GAIT_KEYS)
+    episodes = result["episodes"]
+    if episodes:
+        ep = max(episodes, key=lambda e: e["end_frame"] - e["start_frame"])
+        sl = slice(ep["start_frame"], ep["end_frame"] + 1)
+        ref = analyze_gait({k: v[sl] for k, v in true_pts.items()}, float(truth["fps"]))
+        for key in GAIT_KEYS:
+            got, want = ep["gait"].get(key), ref.parameters.get(key)
+            gait_err[key] = None if got is None or want is None else float(got - want)
+    n_tracked = max(int(tracked.sum()), 1)
+    return {
+        "trial": run.trial, "variant": run.variant, "setup": run.setup, "seed": run.seed,
+        "height_stated_m": height, "height_drawn_m": float(truth["height_m"]),
+        "coverage": float(tracked.sum() / max(int(in_view.sum()), 1)),
+        "error_swap_m": _mean(err_swap[tracked]), "error_true_m": _mean(err_true[tracked]),
+        "joints_m": joints,
+        "depth_bias_m": _mean(depth),
+        "depth_spread_m": float(np.std(depth)) if depth.size else None,
+        "gait_error": gait_err, "bouts": len(episodes),
+        "likelihoods_per_frame": timings.get("likelihoods", 0.0) / n_tracked,
+        "seconds": round(took, 1),
+    }  # fmt: skip
+
+
+def _mean(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(x.mean()) if x.size else None
+
+
+def _fmt(x: float | None, digits: int = 3) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    """One markdown line per trial x variant x set-up, means over its seeds."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["trial"], r["variant"], r["setup"]), []).append(r)
+    head = (
+        "| trial | variant | setup | seeds | coverage | error (m) | true-label (m) | "
+        "depth bias / spread (m) | cadence err | speed err | step len err | DS err | lik/frame |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for (trial, variant, setup), rs in sorted(groups.items()):
+
+        def m(key: str, sub: str | None = None, rs: list[dict[str, Any]] = rs) -> float | None:
+            vals = [(r[key][sub] if sub else r[key]) for r in rs]
+            vals = [v for v in vals if v is not None]
+            return float(np.mean(vals)) if vals else None
+
+        err = "error_swap_m" if setup == "side" else "error_true_m"
+        lines.append(
+            f"| {trial} | {variant} | {setup} | {','.join(str(r['seed']) for r in rs)} | "
+            f"{_fmt(m('coverage'), 2)} | {_fmt(m(err))} | {_fmt(m('error_true_m'))} | "
+            f"{_fmt(m('depth_bias_m'))} / {_fmt(m('depth_spread_m'))} | "
+            f"{_fmt(m('gait_error', 'cadence_spm'), 1)} | "
+            f"{_fmt(m('gait_error', 'speed_mps'), 3)} | "
+            f"{_fmt(m('gait_error', 'step_length_m'), 3)} | "
+            f"{_fmt(m('gait_error', 'double_support_pct'), 1)} | "
+            f"{_fmt(m('likelihoods_per_frame'), 0)} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--trials", nargs="+", default=["normative"],
+                    help="trial file names in ../shared/data/mocap, 'normative', or 'all'")
+    ap.add_argument("--variants", nargs="+", default=["plain"], choices=sorted(VARIANTS))
+    ap.add_argument("--setups", nargs="+", default=["side", "two"], choices=["side", "two"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[6, 7])
+    ap.add_argument("--height-error-cm", type=float, default=2.0)
+    ap.add_argument("--config", type=json.loads, default={},
+                    help="TrackerConfig fields as JSON, e.g. '{\"retrack_frames\": 0}'")
+    ap.add_argument("--jsonl", type=Path, help="append every run's numbers to this file")
+    ap.add_argument("--markdown", type=Path, help="write the table to this file")
+    args = ap.parse_args(argv)  # fmt: skip
+    trials = [t for t in args.trials if t != "all"]
+    if "all" in args.trials:
+        trials += list(WALKING_TRIALS) + ["normative"]
+    config = TrackerConfig(**args.config)
+    rows = []
+    for trial in trials:
+        for variant in args.variants:
+            if trial == "normative" and variant != "plain":
+                continue
+            for setup in args.setups:
+                if "distance_m" in VARIANTS[variant] and setup != "side":
+                    continue
+                for seed in args.seeds:
+                    row = evaluate(Run(trial, variant, setup, seed), config, args.height_error_cm)
+                    rows.append(row)
+                    print(json.dumps(row), flush=True)
+                    if args.jsonl:
+                        with args.jsonl.open("a") as fh:
+                            fh.write(json.dumps(row) + "\n")
+    text = table(rows)
+    print(text)
+    if args.markdown:
+        args.markdown.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
