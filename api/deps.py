@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import hmac
-from collections.abc import Callable, Iterator
+import threading
+from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 from datetime import datetime, tzinfo
 from typing import Annotated
@@ -12,7 +13,8 @@ from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
-from gaitwatch.storage.db import Database
+from gaitwatch.api.cache import ResponseCache
+from gaitwatch.storage.db import DEFAULT_POOL_SIZE, Database
 
 
 @dataclass(frozen=True)
@@ -40,13 +42,43 @@ def get_settings(request: Request) -> ApiSettings:
 SettingsDep = Annotated[ApiSettings, Depends(get_settings)]
 
 
-def get_session(settings: SettingsDep) -> Iterator[Session]:
-    """One read session (one SQLite snapshot) per request."""
+async def get_session(settings: SettingsDep) -> AsyncIterator[Session]:
+    """One read session (one SQLite snapshot) per request.
+
+    Async on purpose: a sync generator dependency costs two more hops through the request
+    thread pool (enter, exit) per request. Opening the session does no I/O (it connects on
+    the handler's first query, in the handler's thread); closing ends a read transaction.
+    """
     with settings.database.session() as session:
         yield session
 
 
-SessionDep = Annotated[Session, Depends(get_session)]
+# At most this many read sessions at once, each holding a pooled connection from the
+# handler's first query until it returns (scope="function": before the response is sent);
+# the rest wait without a thread. Below the pool size, so no request times out on the pool.
+MAX_SESSIONS = 16
+assert MAX_SESSIONS + 4 <= DEFAULT_POOL_SIZE
+SessionDep = Annotated[
+    Session, Depends(get_session, scope="function", max_concurrency=MAX_SESSIONS)
+]
+
+_cache_lock = threading.Lock()
+
+
+def get_cache(request: Request) -> ResponseCache:
+    """The app's `ResponseCache`, made on first use."""
+    state = request.app.state
+    cache = getattr(state, "response_cache", None)
+    if cache is None:
+        with _cache_lock:
+            cache = getattr(state, "response_cache", None)
+            if cache is None:
+                cache = ResponseCache(get_settings(request).database.path)
+                state.response_cache = cache
+    return cache  # type: ignore[no-any-return]
+
+
+CacheDep = Annotated[ResponseCache, Depends(get_cache)]
 
 _bearer = HTTPBearer(
     auto_error=False,

@@ -13,10 +13,19 @@ import logging
 import socket
 import threading
 
+import anyio.to_thread
 import uvicorn
 from fastapi import FastAPI
 
+from gaitwatch.api.deps import MAX_SESSIONS
+
 logger = logging.getLogger(__name__)
+
+# Request threads: as many as read sessions may be open (`gaitwatch.api.deps`), fewer than
+# the database's pooled connections. anyio's default of 40 threads against 15 connections
+# gave pool time-outs at 80 clients (issue 19); on 2 cores more threads add no throughput
+# (the GIL), only memory.
+API_THREADS = MAX_SESSIONS
 
 
 def is_loopback(host: str) -> bool:
@@ -37,6 +46,7 @@ class _Server(uvicorn.Server):
         self.ready = threading.Event()
 
     async def startup(self, sockets: list[socket.socket] | None = None) -> None:
+        anyio.to_thread.current_default_thread_limiter().total_tokens = API_THREADS
         await super().startup(sockets=sockets)
         self.ready.set()
 

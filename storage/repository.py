@@ -140,8 +140,15 @@ def episodes_between(
 
 def measured_gait(*, session: Session, start: datetime, end: datetime) -> list[dict[str, Any]]:
     """The ``gait`` objects of measured episodes starting in ``[start, end)``, oldest first."""
-    episodes = episodes_between(session=session, start=start, end=end, statuses=["measured"])
-    return [episode.gait() for episode in episodes]
+    # Only the gait columns, not ORM objects: the balance route reads weeks of episodes
+    # per request, and building objects (with their times) was most of its cost.
+    columns = [getattr(Episode, key) for key in GAIT_KEYS]
+    rows = session.execute(
+        select(*columns)
+        .where(Episode.start_utc >= start, Episode.start_utc < end, Episode.status == "measured")
+        .order_by(Episode.start_utc, Episode.id)
+    )
+    return [dict(zip(GAIT_KEYS, row, strict=True)) for row in rows]
 
 
 def first_episode_start(*, session: Session) -> datetime | None:

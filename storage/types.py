@@ -19,18 +19,35 @@ UTC_FORMAT = "%Y-%m-%dT%H:%M:%S.%fZ"
 
 
 def format_utc(value: datetime) -> str:
-    """The stored text of an aware datetime; naive ones are refused (they have no offset)."""
+    """The stored text of an aware datetime; naive ones are refused (they have no offset).
+
+    Raises
+    ------
+    ValueError
+        For a naive datetime, or one whose UTC time falls outside the years 1-9999
+        (``0001-01-01T00:00:00+05:00`` is in year 0 in UTC).
+    """
     if value.tzinfo is None or value.utcoffset() is None:
         raise ValueError(
             f"datetime {value.isoformat()} has no UTC offset; pass an aware datetime, "
             "for example datetime.now(UTC)"
         )
-    return value.astimezone(UTC).strftime(UTC_FORMAT)
+    try:
+        utc = value.astimezone(UTC)
+    except OverflowError:
+        raise ValueError(
+            f"datetime {value.isoformat()} is outside the years 1-9999 once converted to UTC"
+        ) from None
+    # The year zero-padded by hand: strftime('%Y') writes year 999 as '999', which sorts
+    # after '2026' and broke range queries before the year 1000.
+    return f"{utc.year:04d}-{utc:%m-%dT%H:%M:%S.%f}Z"
 
 
 def parse_utc(text: str) -> datetime:
     """The aware UTC datetime of a stored text."""
-    return datetime.strptime(text, UTC_FORMAT).replace(tzinfo=UTC)
+    # fromisoformat (C) reads the fixed-width text ~10x faster than strptime; the API's
+    # balance route parses thousands per request
+    return datetime.fromisoformat(text).replace(tzinfo=UTC)
 
 
 class UTCDateTime(TypeDecorator[datetime]):

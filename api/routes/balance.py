@@ -9,9 +9,9 @@ from __future__ import annotations
 from datetime import timedelta
 from typing import Any
 
-from fastapi import APIRouter, HTTPException, status
+from fastapi import APIRouter, HTTPException, Response, status
 
-from gaitwatch.api.deps import SessionDep, SettingsDep
+from gaitwatch.api.deps import CacheDep, SessionDep, SettingsDep
 from gaitwatch.api.schemas import Balance
 from gaitwatch.storage import repository
 from gaitwatch.storage.reports import to_plain
@@ -25,7 +25,17 @@ router = APIRouter(tags=["balance"])
     summary="Current balance indicator against the personal baseline",
     responses={503: {"description": "the balance indicator is not installed"}},
 )
-def get_balance(session: SessionDep, settings: SettingsDep) -> dict[str, Any]:
+def get_balance(session: SessionDep, settings: SettingsDep, cache: CacheDep) -> Any:
+    body = cache.get("balance")
+    if body is None:
+        version = cache.version()
+        out = Balance.model_validate(_balance(session, settings))
+        body = out.model_dump_json(by_alias=True).encode()
+        cache.put("balance", body, version)
+    return Response(body, media_type="application/json")
+
+
+def _balance(session: SessionDep, settings: SettingsDep) -> dict[str, Any]:
     try:
         from gaitwatch.tracker.gait.balance import assess_balance
     except ImportError:

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import base64
 import binascii
-from datetime import datetime, tzinfo
+import re
+from datetime import UTC, datetime, tzinfo
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path, Query, status
-from pydantic import AwareDatetime
+from pydantic import AfterValidator, AwareDatetime, BeforeValidator
 
 from gaitwatch.api.deps import SessionDep, SettingsDep
 from gaitwatch.api.schemas import EpisodeDetail, EpisodeOut, EpisodePage, StepOut, StrideOut
@@ -20,6 +21,34 @@ router = APIRouter(prefix="/episodes", tags=["episodes"])
 
 MAX_LIMIT = 500
 MAX_ID = 2**63 - 1
+_ISO_DATETIME = re.compile(r"^\d{4}-\d{2}-\d{2}[Tt ]\d{2}:\d{2}")
+
+
+def _iso_text(value: Any) -> Any:
+    # pydantic would read '0.5' as an epoch time; the API speaks ISO 8601 only
+    if isinstance(value, str) and not _ISO_DATETIME.match(value):
+        raise ValueError(
+            f"{value!r} is not an ISO 8601 date-time; send one with an offset, "
+            "e.g. 2026-12-01T08:00:00+01:00"
+        )
+    return value
+
+
+def _utc_representable(value: datetime) -> datetime:
+    try:
+        value.astimezone(UTC)
+    except OverflowError:
+        raise ValueError(
+            f"{value.isoformat()} falls outside the years 1-9999 in UTC; send a later "
+            "(or earlier) time, or leave the bound out"
+        ) from None
+    return value
+
+
+# An aware ISO 8601 date-time whose UTC time exists (year 1-9999).
+IsoDateTime = Annotated[
+    AwareDatetime, BeforeValidator(_iso_text), AfterValidator(_utc_representable)
+]
 
 
 def encode_cursor(episode: Episode) -> str:
@@ -33,6 +62,8 @@ def decode_cursor(cursor: str) -> tuple[datetime, int]:
     try:
         raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode("ascii")
         start_text, id_text = raw.split("|")
+        if not id_text.isdigit() or not 1 <= int(id_text) <= MAX_ID:
+            raise ValueError("the id is not one an episode can have")
         return parse_utc(start_text), int(id_text)
     except (binascii.Error, UnicodeDecodeError, ValueError) as exc:
         raise ValueError(str(exc)) from None
@@ -56,11 +87,11 @@ def list_episodes(
     session: SessionDep,
     settings: SettingsDep,
     since: Annotated[
-        AwareDatetime | None,
+        IsoDateTime | None,
         Query(description="only episodes starting at or after this (ISO 8601 with offset)"),
     ] = None,
     until: Annotated[
-        AwareDatetime | None,
+        IsoDateTime | None,
         Query(description="only episodes starting before this (ISO 8601 with offset)"),
     ] = None,
     limit: Annotated[int, Query(ge=1, le=MAX_LIMIT, description="page size")] = 50,

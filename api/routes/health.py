@@ -16,7 +16,9 @@ router = APIRouter(tags=["health"])
 
 
 @router.get("/health", response_model=Health, summary="Daemon liveness (no token needed)")
-def get_health(request: Request) -> Any:
+async def get_health(request: Request) -> Any:
+    # async: answered on the event loop, never queued behind the request threads (the
+    # daemon's health callback only reads counters)
     try:
         body = Health.model_validate(request.app.state.health())
     except Exception:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Response
 
-from gaitwatch.api.deps import SessionDep, SettingsDep
+from gaitwatch.api.deps import CacheDep, SessionDep, SettingsDep
 from gaitwatch.api.schemas import Summary
 from gaitwatch.storage.summaries import summary
 
@@ -19,9 +19,20 @@ MAX_DAYS = 366
 def get_summary(
     session: SessionDep,
     settings: SettingsDep,
+    cache: CacheDep,
     days: Annotated[
         int, Query(ge=1, le=MAX_DAYS, description="how many local days, today included")
     ] = 7,
-) -> dict[str, Any]:
+) -> Any:
     now = settings.now()
-    return {**summary(session=session, days=days, tz=settings.tz, today=now.date()), "as_of": now}
+    key = ("summary", days, now.date())
+    body = cache.get(key)
+    if body is None:
+        version = cache.version()
+        out: dict[str, Any] = {
+            **summary(session=session, days=days, tz=settings.tz, today=now.date()),
+            "as_of": now,
+        }
+        body = Summary.model_validate(out).model_dump_json(by_alias=True).encode()
+        cache.put(key, body, version)
+    return Response(body, media_type="application/json")

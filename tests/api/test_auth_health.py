@@ -43,6 +43,7 @@ def test_health_is_open_and_reveals_no_gait_data(anonymous: httpx.Client, seeded
         "cameras": [{"name": "hallway", "state": "running", "fps": 20.0}],
         "queue_depth": 1,
         "workers": 2,
+        "problems": [],
     }
     assert not any(key in response.text for key in GAIT_KEYS)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 from datetime import UTC, datetime
 
 import httpx
@@ -65,6 +66,17 @@ def test_since_and_until_filter_by_start(client: httpx.Client, seeded: Seeded) -
     assert len(utc["items"]) == 10
 
 
+def test_years_before_1000_compare_as_times(client: httpx.Client) -> None:
+    # stored times are zero-padded: year 999 sorts before 2026, so every episode is after it
+    old = client.get(
+        "/api/v1/episodes", params={"since": "0999-06-01T00:00:00Z", "limit": 500}
+    ).json()
+    every = client.get("/api/v1/episodes", params={"limit": 500}).json()
+    assert len(old["items"]) == len(every["items"]) > 0
+    none = client.get("/api/v1/episodes", params={"until": "0999-06-01T00:00:00Z"}).json()
+    assert none["items"] == []
+
+
 @pytest.mark.parametrize(
     ("params", "message"),
     [
@@ -77,6 +89,19 @@ def test_since_and_until_filter_by_start(client: httpx.Client, seeded: Seeded) -
         ({"since": "2026-12-02T00:00:00Z", "until": "2026-12-01T00:00:00Z"}, "is before since"),
         ({"cursor": "not-a-cursor"}, "cursor is not valid"),
         ({"cursor": "MjAyNnxhYmM"}, "cursor is not valid"),
+        # odd input that gave 500s or wrong answers (issue 19)
+        ({"since": "0001-01-01T00:00:00+05:00"}, "outside the years 1-9999 in UTC"),
+        ({"until": "9999-12-31T23:59:59-05:00"}, "outside the years 1-9999 in UTC"),
+        ({"until": "0.5"}, "not an ISO 8601 date-time"),
+        ({"since": "1700000000"}, "not an ISO 8601 date-time"),
+        (
+            {
+                "cursor": base64.urlsafe_b64encode(
+                    b"2026-12-01T08:30:00.000000Z|99999999999999999999999"
+                ).decode()
+            },
+            "cursor is not valid",
+        ),
     ],
 )
 def test_bad_list_parameters_get_422_with_a_message(

@@ -1,0 +1,243 @@
+#!/usr/bin/env python3
+"""Load test of the REST API: C concurrent clients against a real uvicorn on loopback.
+
+Not part of the package; the measurement of issue 19 ("the API holds 200 concurrent
+clients"). It seeds a SQLite database in a temporary folder with ``--days`` days of
+episodes (``--per-day`` a day, each with 8 steps and 6 strides), starts the API in a
+child process (``create_app`` + ``ApiServer``, as the daemon does, so the clients do not
+share its interpreter), and runs ``--clients`` clients in one asyncio loop (httpx) for
+``--seconds`` seconds. Each client sends one request after the other, cycling through
+the routes of ``--routes`` (default: summary, episodes, balance, health, one episode).
+
+After the clients stop it measures the stall: how long until ``/health`` answers again
+within 1 s. It prints one JSON line: clients, requests, requests per second, p50/p99/max
+latency in seconds, per-route p50/p99, errors by kind (HTTP status or exception name;
+a client time-out is ``--timeout`` seconds) and the stall.
+
+Usage::
+
+    .venv/bin/python scripts/load_api.py --clients 50 --seconds 20
+    .venv/bin/python scripts/load_api.py --clients 200 --seconds 20 --routes summary,balance
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import multiprocessing as mp
+import statistics
+import tempfile
+import time
+from collections import Counter, defaultdict
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+ROUTES = {
+    "summary": "/api/v1/summary?days=30",
+    "episodes": "/api/v1/episodes?limit=50",
+    "balance": "/api/v1/balance",
+    "health": "/health",
+    "episode": "/api/v1/episodes/1",
+    "nightly": "/api/v1/reports/nightly",
+}
+TOKEN = "load-test-token-0123456789abcdef"
+
+
+def seed(path: Path, days: int, per_day: int) -> None:
+    """``days`` days of ``per_day`` measured episodes up to now."""
+    from gaitwatch.storage.db import open_database
+    from gaitwatch.storage.repository import record_episode
+    from gaitwatch.storage.schemas import EpisodeCreate
+
+    db = open_database(path)
+    now = datetime.now(UTC)
+    with db.session(write=True) as session:
+        for d in range(days):
+            for k in range(per_day):
+                start = now - timedelta(days=d, hours=2 * k + 1)
+                steps = [
+                    {
+                        "side": "LR"[i % 2],
+                        "bout": 0,
+                        "heel_strike_s": 0.3 + 0.55 * i,
+                        "toe_off_s": 1.0 + 0.55 * i,
+                        "time_s": 0.55,
+                        "length_m": 0.62,
+                        "width_m": 0.1,
+                    }
+                    for i in range(8)
+                ]
+                strides = [
+                    {
+                        "side": "LR"[i % 2],
+                        "bout": 0,
+                        "start_s": 0.3 + 0.55 * i,
+                        "end_s": 1.4 + 0.55 * i,
+                        "time_s": 1.1,
+                        "length_m": 1.24,
+                        "speed_mps": 1.12,
+                        "stance_pct": 62.0,
+                        "swing_pct": 38.0,
+                        "double_support_pct": 24.0,
+                        "knee_rom_deg": 55.0,
+                        "hip_rom_deg": 38.0,
+                    }
+                    for i in range(6)
+                ]
+                gait = {
+                    "speed_mps": 1.1 + 0.001 * k,
+                    "cadence_spm": 108.0,
+                    "step_length_m": 0.62,
+                    "stride_length_m": 1.24,
+                    "step_width_m": 0.1,
+                    "stride_time_s": 1.1,
+                    "stride_time_cv_pct": 2.5,
+                    "stance_pct": 62.0,
+                    "swing_pct": 38.0,
+                    "double_support_pct": 24.0,
+                    "steps": 8,
+                    "strides": 6,
+                    "duration_s": 5.0,
+                    "distance_m": 5.5,
+                    "quality": 0.8,
+                }
+                record_episode(
+                    session=session,
+                    episode=EpisodeCreate(
+                        camera="hallway",
+                        start=start,
+                        end=start + timedelta(seconds=5),
+                        status="measured",
+                        quality=0.8,
+                        gait=gait,
+                        steps=steps,
+                        strides=strides,
+                    ),
+                )
+    db.close()
+
+
+def serve(path: str, port_out: Any, stop: Any) -> None:
+    """The child process: the API over the seeded database, until ``stop`` is set."""
+    from gaitwatch.api.app import create_app
+    from gaitwatch.api.server import ApiServer
+    from gaitwatch.storage.db import open_database
+
+    db = open_database(path)
+    health = {"status": "ok", "version": "load", "cameras": [], "queue_depth": 0, "workers": 1}
+    app = create_app(database=db, token=TOKEN, health=lambda: health)
+    server = ApiServer(app, "127.0.0.1", 0)
+    server.start()
+    port_out.put(server.port)
+    stop.wait()
+    server.stop()
+    db.close()
+
+
+async def client(
+    http: Any, paths: list[str], until: float, out: list[tuple[str, float, str]], offset: int
+) -> None:
+    i = offset
+    while time.monotonic() < until:
+        path = paths[i % len(paths)]
+        i += 1
+        t0 = time.monotonic()
+        try:
+            r = await http.get(path)
+            kind = "ok" if r.status_code < 400 else str(r.status_code)
+        except Exception as exc:  # a time-out or a refused connection is an error to count
+            kind = type(exc).__name__
+        out.append((path, time.monotonic() - t0, kind))
+
+
+def pct(values: list[float], q: float) -> float | None:
+    if not values:
+        return None
+    return (
+        round(statistics.quantiles(values, n=100, method="inclusive")[q - 1], 4)
+        if len(values) > 1
+        else round(values[0], 4)
+    )
+
+
+async def load(base: str, clients: int, seconds: float, paths: list[str], timeout: float) -> dict:
+    import httpx
+
+    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+    out: list[tuple[str, float, str]] = []
+    async with httpx.AsyncClient(
+        base_url=base,
+        headers={"Authorization": f"Bearer {TOKEN}"},
+        timeout=timeout,
+        limits=limits,
+    ) as http:
+        t0 = time.monotonic()
+        until = t0 + seconds
+        await asyncio.gather(*(client(http, paths, until, out, k) for k in range(clients)))
+        wall = time.monotonic() - t0
+    # the stall: how long after the clients stop until /health answers within 1 s
+    t1 = time.monotonic()
+    stall = None
+    async with httpx.AsyncClient(base_url=base, timeout=1.0) as probe:
+        while time.monotonic() - t1 < 300:
+            try:
+                if (await probe.get("/health")).status_code == 200:
+                    stall = round(time.monotonic() - t1, 3)
+                    break
+            except httpx.HTTPError:
+                pass
+    lat = [d for _, d, _ in out]
+    by_route: dict[str, list[float]] = defaultdict(list)
+    for p, d, kind in out:
+        if kind == "ok":
+            by_route[p].append(d)
+    errors = Counter(kind for _, _, kind in out if kind != "ok")
+    return {
+        "clients": clients,
+        "seconds": round(wall, 2),
+        "requests": len(out),
+        "rps": round(len(out) / wall, 1),
+        "p50_s": pct(lat, 50),
+        "p99_s": pct(lat, 99),
+        "max_s": round(max(lat), 4) if lat else None,
+        "routes": {
+            p: {"n": len(v), "p50_s": pct(v, 50), "p99_s": pct(v, 99)} for p, v in by_route.items()
+        },
+        "errors": dict(errors),
+        "stall_after_s": stall,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--clients", type=int, default=50)
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--routes", default="summary,episodes,balance,health,episode")
+    ap.add_argument("--days", type=int, default=60)
+    ap.add_argument("--per-day", type=int, default=6)
+    ap.add_argument("--timeout", type=float, default=30.0, help="client time-out, seconds")
+    args = ap.parse_args()
+    paths = [ROUTES[r] for r in args.routes.split(",")]
+    with tempfile.TemporaryDirectory(prefix="gw-load-") as tmp:
+        path = Path(tmp) / "load.db"
+        seed(path, args.days, args.per_day)
+        ctx = mp.get_context("spawn")
+        port_q, stop = ctx.Queue(), ctx.Event()
+        proc = ctx.Process(target=serve, args=(str(path), port_q, stop), daemon=True)
+        proc.start()
+        port = port_q.get(timeout=60)
+        try:
+            result = asyncio.run(
+                load(f"http://127.0.0.1:{port}", args.clients, args.seconds, paths, args.timeout)
+            )
+        finally:
+            stop.set()
+            proc.join(30)
+    result["routes_mix"] = args.routes
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
