@@ -265,6 +265,7 @@
       renderReport(report);
       renderEpisodes(page);
       document.body.dataset.loaded = "true";
+      document.body.dataset.days = days; // which period is drawn (for tests and print)
     } catch (err) {
       if (err instanceof Unauthorized) {
         showLogin(token() ? "That token was refused: copy it again from the token file." : "");

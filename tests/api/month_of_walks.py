@@ -33,7 +33,7 @@ FIRST_DAY = LAST_DAY - timedelta(days=DAYS - 1)
 GAP_DAY = LAST_DAY - timedelta(days=9)
 
 
-def _factory() -> Any:
+def factory() -> Any:
     path = Path(__file__).resolve().parents[1] / "storage" / "episode_factory.py"
     spec = importlib.util.spec_from_file_location("gaitwatch_test_episode_factory", path)
     assert spec is not None and spec.loader is not None
@@ -50,7 +50,7 @@ def speed_on(day: date) -> float:
 
 def seed_month(database: Database) -> list[date]:
     """Fill ``database``; returns the days with a measured walk, oldest first."""
-    make_episode = _factory().make_episode
+    make_episode = factory().make_episode
     rng = np.random.default_rng(21)
     walked = []
     with database.session(write=True) as session:

@@ -6,14 +6,17 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
-from datetime import date, timedelta
+from datetime import date, datetime, time, timedelta
 from pathlib import Path
 
+import httpx
+import numpy as np
 import pytest
-from month_of_walks import GAP_DAY, LAST_DAY, NOW, TZ, seed_month
+from month_of_walks import GAP_DAY, LAST_DAY, NOW, TZ, factory, seed_month
 
 from gaitwatch.api.app import create_app
 from gaitwatch.api.server import ApiServer
+from gaitwatch.storage import repository
 from gaitwatch.storage.db import open_database
 from gaitwatch.storage.reports import load_report
 
@@ -41,8 +44,9 @@ HEALTH = {
 SCREENSHOTS = Path("/tmp")  # looked at by eye; never written into the repository
 
 
-def _serve(database: object) -> ApiServer:
-    app = create_app(database=database, token=TOKEN, health=lambda: HEALTH, tz=TZ,
+def _serve(database: object, health: dict | None = None) -> ApiServer:
+    body = HEALTH if health is None else health
+    app = create_app(database=database, token=TOKEN, health=lambda: body, tz=TZ,
                      clock=lambda: NOW)  # fmt: skip
     server = ApiServer(app, "127.0.0.1", 0)
     server.start()
@@ -63,6 +67,25 @@ def month(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[ApiServer,
 def empty(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ApiServer]:
     database = open_database(tmp_path_factory.mktemp("empty") / "gaitwatch.db")
     server = _serve(database)
+    yield server
+    server.stop()
+    database.close()
+
+
+@pytest.fixture(scope="module")
+def new_box(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ApiServer]:
+    """Three days of walks since the box was installed, its camera now down."""
+    database = open_database(tmp_path_factory.mktemp("new") / "gaitwatch.db")
+    make_episode = factory().make_episode
+    rng = np.random.default_rng(3)
+    with database.session(write=True) as session:
+        for d in (3, 2, 1):
+            for hour in (9, 17):
+                start = datetime.combine(NOW.date() - timedelta(days=d), time(hour), tzinfo=TZ)
+                repository.record_episode(session=session, episode=make_episode(rng, start))
+    down = {**HEALTH, "status": "degraded",
+            "cameras": [{"name": "hallway", "state": "error", "fps": None}]}  # fmt: skip
+    server = _serve(database, down)
     yield server
     server.stop()
     database.close()
@@ -135,10 +158,7 @@ def test_trends_flags_and_words_from_a_month_of_walks(
     _sign_in(page, server.url + "/")
     page.wait_for_selector("body[data-loaded=true]")
     page.select_option("#period", "28")
-    page.wait_for_function(
-        "document.querySelector('#plots svg')?.getAttribute('aria-label') !== null"
-    )
-    page.wait_for_load_state("networkidle")
+    page.wait_for_selector("body[data-days='28']")
     first = NOW.date() - timedelta(days=27)
     walked = [first + timedelta(days=i) for i in range(28)]
     walked = [d.isoformat() for d in walked if d <= LAST_DAY and d != GAP_DAY]
@@ -205,6 +225,28 @@ def test_empty_database_shows_the_empty_state(empty: ApiServer, page) -> None:
     assert box.locator("a[href='/health']").count() == 1
     assert page.locator("#trends").is_hidden() and page.locator("svg.trend").count() == 0
     assert "Camera hallway: running" in page.locator("#cameras").inner_text()
+
+
+def test_a_new_box_says_how_long_until_a_baseline_and_a_camera_down(
+    new_box: ApiServer, page
+) -> None:
+    _sign_in(page, new_box.url + "/")
+    page.wait_for_selector("body[data-loaded=true]")
+    window = httpx.get(
+        f"{new_box.url}/api/v1/trends", headers={"Authorization": f"Bearer {TOKEN}"}
+    ).json()["baseline_window"]
+    # every walk is in the recent week: none is old enough for the baseline yet
+    assert window["episodes"] == 0 and window["needed"] == 5
+    # the first walks age past the recent week in 4 days; 5 more at 2 a day take 3 more
+    assert window["days_left"] == 7
+    note = page.locator("#baseline-note").inner_text()
+    assert "Not enough data for the usual range yet" in note
+    assert "5 more measured walks" in note and "about 7 more days" in note
+    assert page.locator("figure[data-key=speed_mps] rect.baseline-band").count() == 0
+    assert page.locator("figure[data-key=speed_mps] circle.point").count() == 3
+    cameras = page.locator("#cameras").inner_text()
+    assert "down (error)" in cameras and "plugged in" in cameras
+    assert "Something needs a look" in page.locator("#health-summary").inner_text()
 
 
 @pytest.mark.parametrize("width", [390, 1280])
