@@ -7,19 +7,25 @@ The pipeline of `analyze_gait`, in order:
 2. **gaps** up to `MAX_GAP_S` interpolated, longer ones left NaN;
 3. **treadmill** recognised (pelvis still, feet sweeping) unless told;
 4. **straight bouts** (`bouts.find_bouts`): turning and standing frames are
-   not measured;
+   not measured; one camera's depth wobble or jump along its viewing ray is
+   not turning (`floor_path`);
 4b. in each bout the **leg labels rebuilt from the feet's crossings**
    (`legs.crossing_swaps`): a side-view tracker swaps legs at will, but
    where its two feet are is what it sees; then a zero-phase Gaussian
    low-pass (`SMOOTH_SIGMA_S`, about 5 Hz) on every point;
 5. **events** per bout by Zeni's coordinate method refined by heel velocity
-   (`events.detect_events`); cadence from the feet's crossings when they
-   give one (`cadence.crossing_cadence`), else from the steps;
+   (`events.detect_events`); where a bout's heel strikes do not alternate
+   feet, they are found again without the tracker's labels and labelled
+   alternately (`alternation`); cadence from the feet's crossings when they
+   give one (`cadence.crossing_cadence`), else from the steps, else from the
+   heel-strike intervals whatever their feet;
 6. **steps, strides and the episode parameters** (`parameters`), with two
    consistency checks against the pelvis, which a tracker follows best: a
    stride whose footprints disagree with the pelvis' advance is dropped, and
    when step length x cadence does not give the speed, the step parameters
-   are withheld rather than guessed.
+   are withheld rather than guessed;
+7. **reasons** (`reasons`): every null parameter says why, and a verdict
+   says whether the episode is measurable.
 
 The heel stands in for heel strikes and the toe for toe-offs; where a
 source has no heel or toe (BVH skeletons), the ankle stands in.
@@ -41,11 +47,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gaitwatch.tracker.gait.bouts import Bout, find_bouts, horizontal_velocity, is_treadmill
+from gaitwatch.tracker.gait import reasons
+from gaitwatch.tracker.gait.bouts import Bout, find_bouts, is_treadmill
 from gaitwatch.tracker.gait.cadence import crossing_cadence
-from gaitwatch.tracker.gait.events import Event, detect_events
+from gaitwatch.tracker.gait.events import HEEL_STRIKE, MIN_STEP_S, Event, detect_events
+from gaitwatch.tracker.gait.floor_path import floor_velocity
 from gaitwatch.tracker.gait.legs import apply_swap, crossing_swaps, fix_leg_swaps
-from gaitwatch.tracker.gait.parameters import PARAMETER_KEYS, build_rows, episode_parameters
+from gaitwatch.tracker.gait.parameters import (
+    MAX_STEP_S,
+    PARAMETER_KEYS,
+    build_rows,
+    episode_parameters,
+)
 from gaitwatch.tracker.gait.signal import fill_gaps, smooth
 
 logger = logging.getLogger(__name__)
@@ -93,7 +106,15 @@ class GaitAnalysis:
     swapped_frames : int
         Frames whose leg labels were exchanged by continuity.
     notes : list of str
-        What could not be measured and why.
+        What could not be measured and why, in words.
+    null_reasons : dict
+        Parameter key -> reason code (`reasons`) for every parameter that is None.
+    verdict : dict
+        ``measurable`` (bool), ``reason`` (code or None) and ``detail`` (words).
+    relabelled_bouts : int
+        Bouts whose heel strikes did not alternate and were labelled anew.
+    depth_jump_frames : int
+        Frames where one camera's depth moved faster than anyone walks.
     """
 
     parameters: dict[str, float | int | None]
@@ -104,6 +125,10 @@ class GaitAnalysis:
     treadmill: bool = False
     swapped_frames: int = 0
     notes: list[str] = field(default_factory=list)
+    null_reasons: dict[str, str] = field(default_factory=dict)
+    verdict: dict[str, Any] = field(default_factory=dict)
+    relabelled_bouts: int = 0
+    depth_jump_frames: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict of everything."""
@@ -116,6 +141,10 @@ class GaitAnalysis:
             "treadmill": self.treadmill,
             "swapped_frames": self.swapped_frames,
             "notes": list(self.notes),
+            "null_reasons": dict(self.null_reasons),
+            "verdict": dict(self.verdict),
+            "relabelled_bouts": self.relabelled_bouts,
+            "depth_jump_frames": self.depth_jump_frames,
         }
 
 
@@ -149,6 +178,7 @@ def analyze_gait(
     treadmill: bool | None = None,
     refine_events: bool = True,
     relabel_crossings: bool = True,
+    camera_centers: Array | None = None,
 ) -> GaitAnalysis:
     """Gait events, steps, strides and the section-5 parameters of one episode.
 
@@ -172,6 +202,10 @@ def analyze_gait(
     relabel_crossings : bool
         Rebuild the leg labels from the feet's crossings in each bout
         (`legs.crossing_swaps`); off, only the continuity re-labelling runs.
+    camera_centers : (k, 3) ndarray, optional
+        World centres of the cameras that tracked the points: with one
+        camera, its viewing rays are the depth's weak direction
+        (`floor_path`); without, that direction is read from the path.
 
     Returns
     -------
@@ -200,7 +234,10 @@ def analyze_gait(
         [(F[f"{s}_toe"] - F[f"{s}_heel"])[:, :2] for s in ("l", "r")], axis=0
     )
     bouts: list[Bout]
-    bouts, turning = find_bouts(sac, fps, treadmill=treadmill, foot_axis=foot_axis)
+    bouts, turning = find_bouts(
+        sac, fps, treadmill=treadmill, foot_axis=foot_axis, camera_centers=camera_centers
+    )
+    _, v_floor, jumps = floor_velocity(sac, fps, camera_centers)
     # Rebuild the leg labels from the feet's crossings in every straight bout.
     crossings = 0
     if relabel_crossings:
@@ -216,7 +253,15 @@ def analyze_gait(
     P["sacrum"] = sac
     heel = {"left": P["l_heel"], "right": P["r_heel"]}
     toe = {"left": P["l_toe"], "right": P["r_toe"]}
-    events: list[Event] = detect_events(heel, toe, sac, bouts, fps, refine=refine_events)
+    relabelled: list[int] = []
+    events: list[Event] = detect_events(
+        heel, toe, sac, bouts, fps, refine=refine_events, relabelled=relabelled
+    )
+    if relabelled:
+        notes.append(
+            f"heel strikes of {len(relabelled)} bout(s) did not alternate feet: found again "
+            "without the tracker's leg labels and labelled alternately"
+        )
     legs = {
         foot: {j: P[f"{foot[0]}_{j}"] for j in ("hip", "knee", "ankle")} for foot in heel
     }  # fmt: skip
@@ -236,8 +281,14 @@ def analyze_gait(
                 "distance are not measurable; pass belt_speed_mps"
             )
     else:
-        v = horizontal_velocity(sac, fps)
-        distance = float(np.nansum(np.linalg.norm(v, axis=1)) / fps) if valid.size else None
+        # the trusted floor velocity: a depth jump is not distance walked
+        speed = np.linalg.norm(v_floor, axis=1)
+        distance = float(np.nansum(speed) / fps) if valid.size else None
+    if jumps.any():
+        notes.append(
+            f"{int(jumps.sum())} frame(s) where the depth moved along the camera's ray faster "
+            "than walking: a tracker depth jump, neither a turn nor distance"
+        )
     if turning.any():
         notes.append(f"{turning.sum() / fps:.1f} s of turning left out of the measurements")
     # Strides whose footprints disagree with the pelvis' advance are tracking errors.
@@ -258,7 +309,14 @@ def analyze_gait(
         cadence, _ = crossing_cadence(P["l_ankle"], P["r_ankle"], bouts, fps)
         if cadence is not None:
             params["cadence_spm"] = round(cadence, 4)  # as `episode_parameters` rounds
+    if params["cadence_spm"] is None:
+        # labels or strides missing, but the heel strikes still time the steps
+        cadence = interval_cadence(events, fps)
+        if cadence is not None:
+            params["cadence_spm"] = round(cadence, 4)
+            notes.append("cadence from the heel-strike intervals (any feet)")
     mismatch = _step_mismatch(params)
+    withheld: tuple[str, ...] = ()
     if mismatch is not None:
         params["quality"] = round(float(params["quality"] or 0.0) * max(0.0, 1.0 - 2 * mismatch), 3)
         if mismatch > MAX_STEP_MISMATCH:
@@ -266,10 +324,35 @@ def analyze_gait(
                 f"steps do not add up to the pelvis speed (step length x cadence is "
                 f"{100 * mismatch:.0f} % off): the step and stride parameters are withheld"
             )
+            withheld = tuple(k for k in WITHHELD_ON_MISMATCH if params[k] is not None)
             for k in WITHHELD_ON_MISMATCH:
                 params[k] = None
     if params["steps"] == 0:
         notes.append("no complete step found in a straight walking bout")
+    poor = _poor_tracking(weights, valid)
+    if poor:
+        notes.append(
+            f"the tracker's median likelihood is below {reasons.POOR_TRACKING_WEIGHT}: "
+            "its points are not trusted, no gait parameter is given"
+        )
+        for k in PARAMETER_KEYS:
+            if k not in ("duration_s", "quality"):
+                params[k] = None
+    facts = reasons.EpisodeFacts(
+        poor_tracking=poor,
+        walking_frames=int(sum(b.stop - b.start for b in bouts)),
+        turning_frames=int(turning.sum()),
+        bouts=len(bouts),
+        heel_strikes=sum(1 for e in events if e.kind == HEEL_STRIKE),
+        steps=len(steps),
+        strides=len(strides),
+        left_steps=sum(1 for s in steps if s["foot"] == "left"),
+        right_steps=sum(1 for s in steps if s["foot"] == "right"),
+        left_strides=sum(1 for s in strides if s["foot"] == "left"),
+        right_strides=sum(1 for s in strides if s["foot"] == "right"),
+        treadmill_without_belt=bool(treadmill) and belt_speed_mps is None,
+        withheld=withheld,
+    )
     assert tuple(params) == PARAMETER_KEYS
     return GaitAnalysis(
         parameters=params,
@@ -280,7 +363,39 @@ def analyze_gait(
         treadmill=bool(treadmill),
         swapped_frames=int(swapped.sum()),
         notes=notes,
+        null_reasons=reasons.null_reasons(params, facts),
+        verdict=reasons.verdict(params, facts),
+        relabelled_bouts=len(relabelled),
+        depth_jump_frames=int(jumps.sum()),
     )
+
+
+def interval_cadence(events: list[Event], fps: float) -> float | None:
+    """Steps per minute from consecutive heel strikes of a bout, whatever their feet.
+
+    Intervals outside a step's range (`MIN_STEP_S`-`MAX_STEP_S`) are left out
+    (a missed heel strike, a bout's seam); None with fewer than two steps.
+    """
+    iv: list[float] = []
+    by_bout: dict[int, list[float]] = {}
+    for e in events:
+        if e.kind == HEEL_STRIKE:
+            by_bout.setdefault(e.bout, []).append(e.frame)
+    for frames in by_bout.values():
+        d = np.diff(np.sort(np.asarray(frames))) / fps
+        iv.extend(float(x) for x in d if MIN_STEP_S <= x <= MAX_STEP_S)
+    if len(iv) < 2:
+        return None
+    return 60.0 / float(np.mean(iv))
+
+
+def _poor_tracking(weights: Array | None, valid: NDArray[np.intp]) -> bool:
+    """Median weight of the tracked frames below `reasons.POOR_TRACKING_WEIGHT`."""
+    if weights is None or valid.size == 0:
+        return False
+    w = np.asarray(weights, dtype=float)[valid]
+    w = w[np.isfinite(w)]
+    return bool(w.size) and float(np.median(w)) < reasons.POOR_TRACKING_WEIGHT
 
 
 def _stride_consistent(stride: Mapping[str, Any]) -> bool:

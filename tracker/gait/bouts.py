@@ -4,7 +4,11 @@ Gait events and lengths are measured along a *local* walking direction, so
 an episode is cut into straight bouts first:
 
 - the sacrum's horizontal velocity is low-passed over about one stride
-  (`HEADING_SIGMA_S`), which removes the side-to-side sway of each step;
+  (`HEADING_SIGMA_S`), which removes the side-to-side sway of each step,
+  and its component along one camera's viewing ray is shrunk by the depth's
+  uncertainty (`floor_path.floor_velocity`): a tracker's depth wobble or jump
+  is not a turn, a real turn (the path leaving the across-view direction for
+  longer than the noise explains) still is;
 - a frame walks when that speed exceeds `MIN_WALK_SPEED_MPS`;
 - it turns when the heading changes faster than `MAX_TURN_RATE_DEG_S`
   (a straight walk sways by well under 10 deg/s after the low-pass, a
@@ -25,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from gaitwatch.tracker.gait.floor_path import HEADING_SIGMA_S, floor_velocity
 from gaitwatch.tracker.gait.signal import nan_runs, smooth
 
 Array = NDArray[np.float64]
@@ -32,7 +37,6 @@ Array = NDArray[np.float64]
 MIN_WALK_SPEED_MPS = 0.15
 MAX_TURN_RATE_DEG_S = 25.0
 MAX_HEADING_DRIFT_DEG = 20.0
-HEADING_SIGMA_S = 0.4
 MIN_BOUT_S = 0.8
 REF_HEADING_S = 1.0
 #: Treadmill: mean pelvis speed below this while a foot sweeps more than `TREADMILL_SWEEP_M`.
@@ -88,7 +92,12 @@ def is_treadmill(sacrum: Array, feet: list[Array], fps: float) -> bool:
 
 
 def find_bouts(
-    sacrum: Array, fps: float, *, treadmill: bool, foot_axis: Array | None = None
+    sacrum: Array,
+    fps: float,
+    *,
+    treadmill: bool,
+    foot_axis: Array | None = None,
+    camera_centers: Array | None = None,
 ) -> tuple[list[Bout], NDArray[np.bool_]]:
     """Cut an episode into straight walking bouts.
 
@@ -100,6 +109,9 @@ def find_bouts(
     treadmill : bool
     foot_axis : (T, 2) ndarray, optional
         Heel -> toe horizontal vectors (treadmill direction).
+    camera_centers : (k, 3) ndarray, optional
+        Centres of the cameras (one camera: its viewing rays are the depth's
+        weak direction; without them the weak direction is read from the path).
 
     Returns
     -------
@@ -117,8 +129,8 @@ def find_bouts(
         f2 = np.nanmean(foot_axis / np.linalg.norm(foot_axis, axis=1, keepdims=True), axis=0)
         f, lat = _axes(f2)
         return [Bout(s, e, f, lat) for s, e in nan_runs(valid) if e - s >= min_len], turning
-    v = horizontal_velocity(sacrum, fps)
-    speed = np.linalg.norm(v, axis=1)
+    v, travel, jumps = floor_velocity(sacrum, fps, camera_centers)
+    speed = np.linalg.norm(travel, axis=1)
     walking = valid & np.isfinite(speed) & (speed > MIN_WALK_SPEED_MPS)
     heading = np.arctan2(v[:, 1], v[:, 0])
     bouts: list[Bout] = []
@@ -142,7 +154,8 @@ def find_bouts(
                 stop = max(stop, start + 1)
                 if stop - start >= min_len:
                     d = sacrum[stop - 1, :2] - sacrum[start, :2]
-                    if np.linalg.norm(d) < 1e-6:
+                    if jumps[start:stop].any() or np.linalg.norm(d) < 1e-6:
+                        # the ends' depth is not to be trusted: the mean trusted velocity
                         d = np.nanmean(v[start:stop], axis=0)
                     f, lat = _axes(d)
                     bouts.append(Bout(start, stop, f, lat))

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from gaitwatch.tracker.gait.alternation import alternating_feet, toe_off_feet, violates_alternation
 from gaitwatch.tracker.gait.bouts import Bout
 from gaitwatch.tracker.gait.signal import derivative, local_maxima, parabolic_offset
 
@@ -80,13 +81,15 @@ class Event:
         }
 
 
-def _extrema(sig: Array, fps: float) -> tuple[NDArray[np.intp], Array]:
+def _extrema(
+    sig: Array, fps: float, gap_s: float = 0.5 * MIN_STRIDE_S
+) -> tuple[NDArray[np.intp], Array]:
     fin = sig[np.isfinite(sig)]
     if fin.size < 5:
         return np.zeros(0, dtype=np.intp), np.zeros(0)
     rng = float(np.percentile(fin, 95) - np.percentile(fin, 5))
     prom = max(0.02, PROMINENCE_FRACTION * rng)
-    dist = max(2, int(round(0.5 * MIN_STRIDE_S * fps)))
+    dist = max(2, int(round(gap_s * fps)))
     idx = local_maxima(sig, dist, prom)
     idx = idx[(idx > 0) & (idx < len(sig) - 1)]
     return idx, idx + parabolic_offset(sig, idx)
@@ -110,7 +113,14 @@ def _crossing(v: Array, start: float, direction: int, level: float, max_n: int) 
 
 
 def foot_events(
-    heel_rel: Array, toe_rel: Array, heel_v: Array, toe_v: Array, fps: float, *, refine: bool = True
+    heel_rel: Array,
+    toe_rel: Array,
+    heel_v: Array,
+    toe_v: Array,
+    fps: float,
+    *,
+    refine: bool = True,
+    gap_s: float = 0.5 * MIN_STRIDE_S,
 ) -> tuple[Array, Array]:
     """Heel-strike and toe-off fractional frames of one foot in one bout.
 
@@ -122,6 +132,8 @@ def foot_events(
         Lab-frame heel and toe velocity along ``f`` (m/s), for the refinement.
     fps : float
     refine : bool
+    gap_s : float
+        Shortest time between two extrema of the signal (s).
 
     Returns
     -------
@@ -129,8 +141,8 @@ def foot_events(
         Fractional frame indices within the bout, each sorted, alternating
         (two heel strikes without a toe-off between keep the larger maximum).
     """
-    hs_i, hs = _extrema(heel_rel, fps)
-    to_i, to = _extrema(-toe_rel, fps)
+    hs_i, hs = _extrema(heel_rel, fps, gap_s)
+    to_i, to = _extrema(-toe_rel, fps, gap_s)
     hs, to = _alternate(hs, heel_rel[hs_i] if hs_i.size else np.zeros(0), to, -toe_rel[to_i])
     if refine and hs.size + to.size:
         max_n = max(1, int(round(REFINE_MAX_S * fps)))
@@ -179,6 +191,8 @@ def detect_events(
     fps: float,
     *,
     refine: bool = True,
+    alternate: bool = True,
+    relabelled: list[int] | None = None,
 ) -> list[Event]:
     """Gait events of both feet in every bout, in time order.
 
@@ -189,9 +203,17 @@ def detect_events(
     sacrum : (T, 3) ndarray
     bouts : list of Bout
     fps : float
+    refine : bool
+    alternate : bool
+        Where a bout's heel strikes do not alternate (`alternation`), find
+        its events again without the tracker's labels (`envelope_events`)
+        and label them alternately.
+    relabelled : list, optional
+        Receives the index of every bout whose labels were rebuilt.
     """
     events: list[Event] = []
     for b_i, b in enumerate(bouts):
+        mine: list[Event] = []
         sl = slice(b.start, b.stop)
         f = b.forward
         for foot in ("left", "right"):
@@ -203,9 +225,87 @@ def detect_events(
             for kind, frames in ((HEEL_STRIKE, hs), (TOE_OFF, to)):
                 for fr in frames:
                     g = b.start + float(fr)
-                    events.append(Event(g / fps, g, foot, kind, b_i))
+                    mine.append(Event(g / fps, g, foot, kind, b_i))
+        mine.sort(key=lambda e: e.frame)
+        mine = drop_close_heel_strikes(mine, bouts, fps)
+        hs_ev = [e for e in mine if e.kind == HEEL_STRIKE]
+        if alternate and violates_alternation([e.frame for e in hs_ev], [e.foot for e in hs_ev]):
+            other = envelope_events(heel, toe, sacrum, b, b_i, fps, refine=refine)
+            # only where the labels lost steps: the label-free events must give more
+            if _steps(other, fps) > _steps(mine, fps):
+                mine = other
+                if relabelled is not None:
+                    relabelled.append(b_i)
+        events.extend(mine)
     events.sort(key=lambda e: e.frame)
-    return drop_close_heel_strikes(events, bouts, fps)
+    return events
+
+
+def _steps(events: list[Event], fps: float) -> int:
+    """Consecutive heel strikes of opposite feet at most 1.5 s apart."""
+    hs = [e for e in events if e.kind == HEEL_STRIKE]
+    return sum(
+        1
+        for a, b in zip(hs, hs[1:], strict=False)
+        if a.foot != b.foot and b.frame - a.frame <= 1.5 * fps
+    )
+
+
+#: Shortest time between two extrema of the label-free envelopes (one step at 150 steps/min
+#: is 0.4 s; a step-time asymmetry of 1.5 : 1 keeps the short step above 0.3 s).
+ENVELOPE_GAP_S = 0.3
+
+
+def envelope_events(
+    heel: dict[str, Array],
+    toe: dict[str, Array],
+    sacrum: Array,
+    bout: Bout,
+    b_i: int,
+    fps: float,
+    *,
+    refine: bool = True,
+) -> list[Event]:
+    """A bout's events found without the tracker's leg labels, labelled alternately.
+
+    Whichever foot is in front, the front-most heel is furthest ahead of the
+    sacrum at each heel strike and the rear-most toe furthest behind at each
+    toe-off, so Zeni's extrema of the envelopes ``max_k (heel_k - sacrum) . f``
+    and ``min_k (toe_k - sacrum) . f`` time one heel strike and one toe-off
+    per step whatever the labels; the feet are then assigned by
+    `alternation.alternating_feet` (the tracker's majority decides which is left).
+    """
+    sl = slice(bout.start, bout.stop)
+    f = bout.forward
+    hr = {k: (heel[k][sl] - sacrum[sl]) @ f for k in ("left", "right")}
+    tr = {k: (toe[k][sl] - sacrum[sl]) @ f for k in ("left", "right")}
+    l_front = hr["left"] >= hr["right"]
+    l_back = tr["left"] <= tr["right"]
+    front = np.where(l_front, hr["left"], hr["right"])
+    back = np.where(l_back, tr["left"], tr["right"])
+    hv = np.where(
+        l_front, derivative(heel["left"][sl], fps) @ f, derivative(heel["right"][sl], fps) @ f
+    )
+    tv = np.where(
+        l_back, derivative(toe["left"][sl], fps) @ f, derivative(toe["right"][sl], fps) @ f
+    )
+    hs, to = foot_events(front, back, hv, tv, fps, refine=refine, gap_s=ENVELOPE_GAP_S)
+    n = len(front)
+
+    def said(mask: NDArray[np.bool_], at: float) -> str:
+        return "left" if mask[min(n - 1, max(0, int(round(at))))] else "right"
+
+    hs_feet = alternating_feet(list(hs), [said(l_front, h) for h in hs])
+    to_feet = toe_off_feet(list(to), list(hs), hs_feet)
+    out = [
+        Event((bout.start + h) / fps, bout.start + h, foot, HEEL_STRIKE, b_i)
+        for h, foot in zip(hs, hs_feet, strict=True)
+    ] + [
+        Event((bout.start + t) / fps, bout.start + t, foot, TOE_OFF, b_i)
+        for t, foot in zip(to, to_feet, strict=True)
+    ]
+    out.sort(key=lambda e: e.frame)
+    return out
 
 
 def drop_close_heel_strikes(events: list[Event], bouts: list[Bout], fps: float) -> list[Event]:
