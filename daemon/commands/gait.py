@@ -96,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
         "treadmill": result.treadmill,
         "gait": result.parameters,
         "notes": trial.notes + result.notes,
+        "null_reasons": result.null_reasons,
+        "verdict": result.verdict,
     }
     if args.steps:
         d = result.to_dict()
