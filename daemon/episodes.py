@@ -6,8 +6,16 @@ to a position on the floor (the mean over the cameras that see the person).
 An episode:
 
 - **starts** when, within ``start_window_s``, the floor point has moved at
-  least ``min_distance_m`` at a mean speed of at least ``min_speed_mps``;
-  the frames of that window (plus ``pre_roll_s``) are its first frames;
+  least ``min_distance_m`` at a mean speed of at least ``min_speed_mps``,
+  steadily (`steady_travel`: over at least `MIN_WALK_S`, each half of the
+  window advancing the same way) and on frames that look like someone
+  walking (`walker_like`: an upright, whole silhouette whose apparent height
+  at its floor point is a person's), so jumping, flipping, standing up or
+  gesturing on the spot open nothing; the frames of that window (plus
+  ``pre_roll_s``) are its first frames. Frames that are seen but not
+  walker-like (legs lost against a wall, a body half out of the image)
+  neither end nor move the walk: a segmentation loss of a few frames inside
+  a walk does not split it;
 - **ends** when the person has been slower than ``stop_speed_mps`` for
   ``stop_after_s`` (stopped; the standing frames are cut off) or unseen for
   ``lost_after_s`` (left); the two speed thresholds give the hysteresis;
@@ -47,6 +55,11 @@ logger = logging.getLogger(__name__)
 JUMP_WIDTHS = 1.0  # a centroid jump, in blob widths, beyond which a frame is inconsistent
 JUMP_WIDTHS_PER_S = 2.0  # ... plus this many widths per second since the last good frame
 JUMP_RUN = 3  # inconsistent frames in a row that mean another blob
+MIN_WALK_S = 1.0  # a walk's start is seen over at least this long
+UPRIGHT_ASPECT = 1.3  # silhouette height / width of someone walking (side view: 1.5-3.5)
+PERSON_HEIGHT_M = (0.9, 2.6)  # apparent height at the floor point that a person can have
+MIN_WALKER_FRAC = 0.6  # of the frames over a walk's start, at least this many walker-like
+STEADY_FRAC = 0.25  # each half of the start window advances this share of its half of it
 
 
 @dataclass
@@ -55,8 +68,9 @@ class Observation:
 
     t: float  # seconds (epoch)
     masks: list[NDArray[np.uint8]] = field(repr=False)  # bit-packed mask per camera
-    floor: NDArray[np.float64] | None  # (3,) floor point, None when nobody is seen
+    floor: NDArray[np.float64] | None  # (3,) floor point, None unless walker-like
     whole: bool = False  # seen, and no silhouette cut by a side edge of its image
+    seen: bool = False  # someone is seen (walker-like or not)
 
     @property
     def nbytes(self) -> int:
@@ -122,6 +136,70 @@ def _whole(infos: list[SilhouetteInfo | None]) -> bool:
     return True
 
 
+def apparent_height_m(cam: Camera, info: SilhouetteInfo) -> float | None:
+    """Height (m) of a vertical segment standing on the foot point and reaching the blob's top.
+
+    None when the foot pixel does not meet the floor (above the horizon).
+    """
+    sx, sy = cam.size[0] / info.frame_size[0], cam.size[1] / info.frame_size[1]
+    foot = cam.floor_point(np.array([info.foot[0] * sx, info.foot[1] * sy]))
+    if not np.all(np.isfinite(foot)):
+        return None
+    top_row = info.bbox[1] * sy
+    # the image row of a point z metres above the foot falls monotonically with z: bisect
+    lo, hi = 0.0, 10.0
+    if cam.project(foot + np.array([0.0, 0.0, hi]))[1] > top_row:
+        return None  # taller than 10 m: the foot point is not on the floor
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if cam.project(foot + np.array([0.0, 0.0, mid]))[1] > top_row:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def walker_like(cam: Camera, info: SilhouetteInfo | None) -> bool:
+    """Whether a silhouette looks like someone walking on the floor (not lying, jumping
+    off a box, flipping or cut by the image): quality ok, upright, of a person's height."""
+    if info is None or info.quality not in ("ok", "cut"):
+        # cut is kept: a cast shadow reaching the image's bottom, a body entering from the side
+        # (the episode is trimmed to whole silhouettes when it ends)
+        return False
+    _, _, w, h = info.bbox
+    if h < UPRIGHT_ASPECT * w:
+        return False
+    height = apparent_height_m(cam, info)
+    return height is not None and PERSON_HEIGHT_M[0] <= height <= PERSON_HEIGHT_M[1]
+
+
+def steady_travel(times: NDArray[np.float64], xy: NDArray[np.float64]) -> tuple[float, float]:
+    """Distance (m) and speed (m/s) of a steady travel over the floor, (0, 0) when unsteady.
+
+    The floor points are split into thirds by time; the medians of the thirds
+    (robust to a foot point that jumps with a lost leg or the depth noise of a
+    far camera) must advance the same way, each step by `STEADY_FRAC` of its
+    share of the whole. The distance is that of the first to the last third,
+    scaled to the whole span.
+    """
+    n = times.size
+    if n < 6:
+        return 0.0, 0.0
+    parts = np.array_split(np.arange(n), 3)
+    t = np.array([np.median(times[p]) for p in parts])
+    m = np.array([np.median(xy[p], axis=0) for p in parts])
+    net = m[2] - m[0]
+    dist = float(np.linalg.norm(net))
+    if dist <= 0.0 or t[2] <= t[0]:
+        return 0.0, 0.0
+    u = net / dist
+    for k in (0, 1):
+        if float(np.dot(m[k + 1] - m[k], u)) < STEADY_FRAC * 0.5 * dist:
+            return 0.0, 0.0
+    speed = dist / float(t[2] - t[0])
+    return speed * float(times[-1] - times[0]), speed
+
+
 def floor_position(
     cameras: list[Camera], infos: list[SilhouetteInfo | None]
 ) -> NDArray[np.float64] | None:
@@ -176,7 +254,12 @@ class EpisodeDetector:
         self, t: float, masks: list[NDArray[np.bool_]], infos: list[SilhouetteInfo | None]
     ) -> list[Episode]:
         cfg = self.config
-        floor = floor_position(self.cameras, infos)
+        # only a walker-like silhouette places the walker on the floor; the others are
+        # seen (the walk goes on) but neither start nor stop it
+        like = [walker_like(c, i) for c, i in zip(self.cameras, infos, strict=True)]
+        floor = floor_position(
+            self.cameras, [i if ok else None for i, ok in zip(infos, like, strict=True)]
+        )
         seen = any(i is not None for i in infos)
         done: list[Episode] = []
         verdict = self._identity(t, infos)
@@ -187,7 +270,9 @@ class EpisodeDetector:
         elif verdict == "switched" and self.active is not None:
             done += self._finish("left", cut_after=self._switch_cut)
             self._last_seen = None
-        obs = Observation(t, [pack_mask(m) for m in masks], floor, whole=seen and _whole(infos))
+        obs = Observation(
+            t, [pack_mask(m) for m in masks], floor, whole=seen and _whole(infos), seen=seen
+        )
         if seen:
             self._last_seen = t
         if self.active is None:
@@ -241,16 +326,17 @@ class EpisodeDetector:
         """Start time of a walk seen in the last start window, or None."""
         cfg = self.config
         pts = self._track(self._pre, t - cfg.start_window_s)
-        if len(pts) < 3:
+        if len(pts) < 6 or pts[-1].t - pts[0].t < min(MIN_WALK_S, cfg.start_window_s) - 1e-9:
             return None
-        for first in pts[:-2]:  # the earliest start that satisfies both rules
-            dt = pts[-1].t - first.t
-            if dt <= 0:
-                break
-            assert first.floor is not None and pts[-1].floor is not None
-            dist = float(np.linalg.norm((pts[-1].floor - first.floor)[:2]))
-            if dist >= cfg.min_distance_m and dist / dt >= cfg.min_speed_mps:
-                return first.t
+        # mostly walker-like frames over that time, not a few among jumps and flips
+        frames = [o for o in self._pre if pts[0].t <= o.t <= pts[-1].t]
+        if len(pts) < MIN_WALKER_FRAC * len(frames):
+            return None
+        times = np.array([o.t for o in pts])
+        xy = np.array([o.floor[:2] for o in pts if o.floor is not None])
+        dist, speed = steady_travel(times, xy)
+        if dist >= cfg.min_distance_m and speed >= cfg.min_speed_mps:
+            return pts[0].t
         return None
 
     def _identity(self, t: float, infos: list[SilhouetteInfo | None]) -> str:
@@ -303,6 +389,10 @@ class EpisodeDetector:
         whole = [i for i, o in enumerate(frames) if o.whole]
         if whole:
             frames = frames[whole[0] : whole[-1] + 1]
+        # ... and not on a flip or a lost leg: from the first to the last walker-like frame
+        placed = [i for i, o in enumerate(frames) if o.floor is not None]
+        if placed:
+            frames = frames[placed[0] : placed[-1] + 1]
         tracked = [o.floor for o in frames if o.floor is not None]
         dist = 0.0
         if len(tracked) >= 2:

@@ -22,6 +22,18 @@ frames, so a person who stands still is not absorbed into the background.
 The freeze lasts at most ``params.freeze_max_frames`` frames, so a false
 detection (a moved chair) is eventually learnt away.
 
+Real footage often has the person in view from the first frame, so there
+is no empty-room frame: `estimate_background` makes one from frames of the
+clip itself (the per-pixel median of frames sampled over the whole clip,
+then the median again without the pixels found foreground), and the
+extractor then runs in background-image mode. Several moving things
+(another person, a jumper, a flare) are told apart by `WalkerSelector`,
+which follows every person-sized blob over frames and picks the one that
+travels steadily; `walker_mask` is its one-frame form for callers that
+hold a previous box. Holes inside the person (clothes the colour of the
+wall) are filled, and each frame's `quality` says whether the silhouette is
+whole, fragmented, cut by the image edge, or too small to be a person.
+
 Recommended use::
 
     from gaitwatch.tracker.silhouette import SilhouetteExtractor
@@ -32,13 +44,26 @@ Recommended use::
 
 from __future__ import annotations
 
+from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["SegmentationParams", "SilhouetteExtractor", "SilhouetteInfo"]
+__all__ = [
+    "QUALITY_FLAGS",
+    "SegmentationParams",
+    "SilhouetteExtractor",
+    "SilhouetteInfo",
+    "WalkerSelector",
+    "estimate_background",
+    "walker_mask",
+]
+
+# Per-frame silhouette quality, as `SilhouetteExtractor.quality` gives it.
+QUALITY_FLAGS = ("ok", "none", "too_small", "fragmented", "cut")
 
 
 @dataclass(frozen=True)
@@ -83,6 +108,23 @@ class SegmentationParams:
         Learning is frozen in the person's box grown by this fraction.
     freeze_max_frames : int
         The longest a region stays frozen while the blob does not move.
+    fill_hole_frac : float
+        Holes inside the person smaller than this fraction of its area are
+        filled (clothes the colour of what is behind them); larger ones (the
+        gap between an arm and the body) are kept.
+    shadow_chroma, shadow_texture, shadow_window : float, float, int
+        With a background image, a shadow pixel also keeps the background's
+        colour direction (chromaticity change below ``shadow_chroma``) and its
+        texture (normalised cross-correlation above ``shadow_texture`` over
+        ``shadow_window`` working pixels).
+    blur_px : int
+        Gaussian blur (working pixels, odd; 0 or 1: none) applied before the
+        difference against a background image, against compression blocks
+        and sensor noise.
+    walker_travel, walker_window : float, int
+        A followed blob whose centre travelled at least ``walker_travel`` of
+        its height over its last ``walker_window`` frames walks, and is
+        preferred to a larger one that does not (`WalkerSelector`).
     """
 
     work_width: int = 320
@@ -90,7 +132,7 @@ class SegmentationParams:
     var_threshold: float = 24.0
     warmup_frames: int = 30
     learning_rate: float = 0.002
-    diff_threshold: float = 40.0
+    diff_threshold: float = 25.0
     shadow_ratio: tuple[float, float] = (0.45, 0.92)
     min_area_frac: float = 0.004
     max_area_frac: float = 0.6
@@ -100,6 +142,13 @@ class SegmentationParams:
     merge_margin: float = 0.15
     freeze_margin: float = 0.25
     freeze_max_frames: int = 3000
+    fill_hole_frac: float = 0.08
+    shadow_chroma: float = 0.06
+    shadow_texture: float = 0.5
+    shadow_window: int = 5
+    blur_px: int = 3
+    walker_travel: float = 0.25
+    walker_window: int = 30
 
     def __post_init__(self) -> None:
         if self.work_width < 32:
@@ -135,6 +184,14 @@ class SilhouetteInfo:
         the bbox's bottom edge; the point that touches the floor.
     frame_size : tuple[int, int]
         ``(width, height)`` of the frame.
+    pieces : int
+        Blobs the silhouette was joined from (1: whole; more: fragmented).
+    edge : bool
+        The silhouette touches a border of the image (the body is cut).
+    quality : str
+        One of `QUALITY_FLAGS`: "ok", "cut" (touches the border),
+        "fragmented" (joined from pieces, or much smaller or shorter than
+        the same blob usually is: legs lost against a wall of their colour).
     """
 
     area: int
@@ -142,6 +199,9 @@ class SilhouetteInfo:
     centroid: tuple[float, float]
     foot: tuple[float, float]
     frame_size: tuple[int, int]
+    pieces: int = 1
+    edge: bool = False
+    quality: str = "ok"
 
     @property
     def area_frac(self) -> float:
@@ -153,6 +213,267 @@ def _kernel(size: int) -> NDArray[np.uint8] | None:
     if size <= 1:
         return None
     return np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)), np.uint8)
+
+
+def estimate_background(
+    frames: Sequence[NDArray[np.uint8]], *, threshold: float = 30.0, grow_px: int = 3
+) -> NDArray[np.uint8]:
+    """An image of the static scene from frames of a clip in which people move.
+
+    The first estimate is the per-pixel median of the frames; pixels of a
+    frame farther than ``threshold`` from it (the person, grown by
+    ``grow_px``) are then left out and the median is taken again over the
+    rest, so a person who lingers over a third of the frames is not half
+    kept. Where every frame was left out, the first median stays.
+
+    Parameters
+    ----------
+    frames : sequence of (H, W, 3) uint8 ndarray
+        At least 3 frames of one camera, e.g. 25-60 sampled evenly over the
+        whole clip (frames close in time see the person at the same place).
+    threshold : float
+        Colour distance (Euclidean in BGR) from the first median beyond which
+        a pixel is someone passing.
+    grow_px : int
+        Dilation of those pixels (the blurred edge of a moving body).
+
+    Returns
+    -------
+    (H, W, 3) uint8 ndarray
+
+    Raises
+    ------
+    ValueError
+        Fewer than 3 frames, or frames of different sizes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> room = np.full((40, 60, 3), 100, np.uint8)
+    >>> frames = [room.copy() for _ in range(9)]
+    >>> for k, f in enumerate(frames):
+    ...     f[10:30, 5 * k : 5 * k + 8] = 250  # someone walking across
+    >>> bool((estimate_background(frames) == room).all())
+    True
+    """
+    if len(frames) < 3:
+        raise ValueError(f"need at least 3 frames to estimate a background, got {len(frames)}")
+    shapes = {np.asarray(f).shape for f in frames}
+    if len(shapes) != 1:
+        raise ValueError(f"frames of one camera must share one size, got {sorted(shapes)}")
+    stack = np.stack([np.asarray(f) for f in frames]).astype(np.float32)  # (N, H, W, C)
+    if stack.ndim == 3:
+        stack = stack[..., None]
+    first = np.median(stack, axis=0)
+    far = np.sqrt(((stack - first) ** 2).sum(axis=3)) > threshold  # (N, H, W)
+    kernel = _kernel(2 * grow_px + 1)
+    if kernel is not None:
+        far = np.stack([cv2.dilate(f.astype(np.uint8), kernel) > 0 for f in far])
+    # median of the kept values: NaN sorts last, so the kept ones lead each column
+    stack[far] = np.nan
+    kept = (~far).sum(axis=0)  # (H, W)
+    ordered = np.sort(stack, axis=0)
+    lo = np.clip((kept - 1) // 2, 0, None)[None, ..., None]
+    hi = np.clip(kept // 2, 0, None)[None, ..., None]
+    lo = np.broadcast_to(lo, (1, *ordered.shape[1:]))
+    hi = np.broadcast_to(hi, (1, *ordered.shape[1:]))
+    second = 0.5 * (
+        np.take_along_axis(ordered, lo, axis=0)[0] + np.take_along_axis(ordered, hi, axis=0)[0]
+    )
+    out = np.where((kept > 0)[..., None], second, first)
+    out = np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    return out[..., 0] if np.asarray(frames[0]).ndim == 2 else out
+
+
+Box = tuple[int, int, int, int]  # x0, y0, x1, y1 (exclusive), pixels
+MIN_TRAVEL_FRAMES = 9  # frames a blob is followed before its travel is judged
+
+
+def _iou(a: Box, b: Box) -> float:
+    """Intersection over union of two (x0, y0, x1, y1) boxes."""
+    ix = max(0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0 else 0.0
+
+
+def _same_blob(a: Box, b: Box) -> float:
+    """How well box b continues box a: their IoU, or (no overlap) a closeness below 0.1."""
+    iou = _iou(a, b)
+    if iou > 0.0:
+        return iou
+    h = max(a[3] - a[1], 1)
+    d = np.hypot(0.5 * (a[0] + a[2] - b[0] - b[2]), 0.5 * (a[1] + a[3] - b[1] - b[3]))
+    return 0.1 * max(0.0, 1.0 - d / (0.5 * h)) if d < 0.5 * h else 0.0
+
+
+@dataclass
+class _Track:
+    box: Box
+    history: deque[tuple[float, float, float]]  # centre x, height, area per matched frame
+    missing: int = 0
+
+    def travel(self) -> float:
+        """Steady horizontal travel per frame over the history, in body heights.
+
+        A rate, so a blob followed for a few frames compares with an old one;
+        from the medians of the history's thirds, which must advance the same
+        way (arms and legs thrown out on the spot move the box, not its medians).
+        """
+        n = len(self.history)
+        if n < MIN_TRAVEL_FRAMES:
+            return 0.0
+        x = np.array([e[0] for e in self.history])
+        a, b, c = (float(np.median(p)) for p in np.array_split(x, 3))
+        if (b - a) * (c - b) <= 0.0:
+            return 0.0
+        h = float(np.median([e[1] for e in self.history]))
+        return abs(c - a) / max(h, 1.0) / (2.0 * n / 3.0)
+
+    def usual(self, k: int) -> float:
+        """Median of history entry k (1: height, 2: area)."""
+        return float(np.median([e[k] for e in self.history]))
+
+
+class WalkerSelector:
+    """Follows person-sized blobs over frames and picks the one that walks.
+
+    Each frame's candidate boxes are matched to the blobs followed so far
+    (by overlap); a followed blob whose centre has travelled at least
+    ``travel`` of its height over ``window`` matched frames (its rate over at
+    least its last `MIN_TRAVEL_FRAMES`, at most ``window``) walks.
+    The chosen blob is kept while it is seen (within ``max_gap`` frames); a
+    walking one replaces a chosen one that does not walk (a jumper on the
+    spot, a flare); with none chosen, the walking one or else the largest
+    is taken. Pure bookkeeping on boxes, in any pixel units.
+
+    Examples
+    --------
+    >>> sel = WalkerSelector(travel=0.25, window=10)
+    >>> for k in range(16):  # a large still blob, and a smaller one walking right
+    ...     pick = sel.choose([(0, 0, 40, 100), (50 + 4 * k, 0, 70 + 4 * k, 60)], [4000, 1200])
+    >>> pick
+    1
+    """
+
+    def __init__(self, travel: float = 0.25, window: int = 30, max_gap: int = 10) -> None:
+        self.travel, self.window, self.max_gap = travel, window, max_gap
+        self.tracks: list[_Track] = []
+        self.chosen: _Track | None = None
+
+    def choose(self, boxes: Sequence[Box], areas: Sequence[float]) -> int | None:
+        """Index of the walker among this frame's candidate boxes, or None (not seen now)."""
+        matched: dict[int, _Track] = {}
+        pairs = sorted(
+            ((_same_blob(t.box, b), ti, bi) for ti, t in enumerate(self.tracks)
+             for bi, b in enumerate(boxes)),
+            reverse=True,
+        )  # fmt: skip
+        used: set[int] = set()
+        for score, ti, bi in pairs:
+            if score <= 0.0 or ti in used or bi in matched:
+                continue
+            used.add(ti)
+            matched[bi] = self.tracks[ti]
+        for bi, b in enumerate(boxes):
+            track = matched.get(bi)
+            if track is None:
+                track = _Track(b, deque(maxlen=self.window))
+                self.tracks.append(track)
+                matched[bi] = track
+            track.box, track.missing = b, 0
+            track.history.append((0.5 * (b[0] + b[2]), float(b[3] - b[1]), float(areas[bi])))
+        seen = {id(t) for t in matched.values()}
+        for t in self.tracks:
+            if id(t) not in seen:
+                t.missing += 1
+        self.tracks = [t for t in self.tracks if t.missing <= self.max_gap]
+        if self.chosen is not None and self.chosen.missing > self.max_gap:
+            self.chosen = None
+        by_track = {id(t): bi for bi, t in matched.items()}
+        rate = self.travel / max(self.window - 1, 1)  # walking: this many heights a frame
+        walking = [t for t in matched.values() if t.travel() >= rate]
+        best_walker = max(walking, key=lambda t: t.travel(), default=None)
+        # a walker takes over from a chosen blob that does not walk (never from one that does:
+        # a jumper's box can drift as fast, measured in the heights of its half-seen body)
+        if self.chosen is None or (best_walker is not None and self.chosen.travel() < rate):
+            if best_walker is not None:
+                self.chosen = best_walker
+            elif boxes:
+                self.chosen = matched[int(np.argmax(areas))]
+        if self.chosen is None or id(self.chosen) not in by_track:
+            return None
+        return by_track[id(self.chosen)]
+
+    def usual_area(self) -> float | None:
+        """Median area of the chosen blob over its recent frames."""
+        return None if self.chosen is None else self.chosen.usual(2)
+
+    def usual_height(self) -> float | None:
+        """Median box height of the chosen blob over its recent frames."""
+        return None if self.chosen is None else self.chosen.usual(1)
+
+
+def walker_mask(
+    mask: NDArray[np.bool_], previous_box: Box | None, *, min_area: int = 1
+) -> NDArray[np.bool_]:
+    """The one blob of ``mask`` that continues ``previous_box``, or the largest one.
+
+    Parameters
+    ----------
+    mask : (H, W) bool ndarray
+        Foreground that may hold several blobs (people, a pet, a flare).
+    previous_box : (x0, y0, x1, y1) or None
+        Where the walker was in the previous frame (pixels, exclusive ends).
+    min_area : int
+        Blobs smaller than this many pixels are ignored.
+
+    Returns
+    -------
+    (H, W) bool ndarray
+        Only that blob (all False when there is none, or none continues the box).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = np.zeros((20, 30), bool); m[2:18, 2:8] = True; m[5:15, 20:28] = True
+    >>> int(walker_mask(m, (19, 4, 27, 14)).sum()), int(walker_mask(m, None).sum())
+    (80, 96)
+    """
+    m = np.asarray(mask, np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    best, best_score = 0, 0.0
+    for i in range(1, n):
+        area = int(stats[i, cv2.CC_STAT_AREA])
+        if area < min_area:
+            continue
+        x, y, w, h = (int(v) for v in stats[i, :4])
+        score = (
+            float(area) if previous_box is None else _same_blob(previous_box, (x, y, x + w, y + h))
+        )
+        if score > best_score:
+            best, best_score = i, score
+    if best == 0:
+        return np.zeros(m.shape, np.bool_)
+    return np.asarray(labels == best)
+
+
+def fill_holes(mask: NDArray[np.uint8], max_area: float) -> NDArray[np.uint8]:
+    """``mask`` (255 on) with its inner holes of at most ``max_area`` pixels filled."""
+    contours, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    if hierarchy is None:
+        return mask
+    holes = [
+        c
+        for c, h in zip(contours, hierarchy[0], strict=True)
+        if h[3] >= 0 and cv2.contourArea(c) <= max_area
+    ]
+    if not holes:
+        return mask
+    out = mask.copy()
+    cv2.drawContours(out, holes, -1, 255, thickness=cv2.FILLED)
+    return out
 
 
 class SilhouetteExtractor:
@@ -196,6 +517,10 @@ class SilhouetteExtractor:
         self._seen_empty = False
         self._open = _kernel(self.params.open_px)
         self._close = _kernel(self.params.close_px)
+        self._walker = WalkerSelector(self.params.walker_travel, self.params.walker_window)
+        # what the last frame's silhouette is like: one of QUALITY_FLAGS
+        self.quality = "none"
+        self._pieces = 1
 
     # -- set-up -----------------------------------------------------------------------------
 
@@ -211,7 +536,7 @@ class SilhouetteExtractor:
                     f"background image is {bg.shape[1]}x{bg.shape[0]} but frames are {w}x{h}; "
                     "give a background taken by the same camera at the same resolution"
                 )
-            self._bg = self._to_work(bg).astype(np.float32)
+            self._bg = self._blur(self._to_work(bg)).astype(np.float32)
         else:
             p = self.params
             self._mog = cv2.createBackgroundSubtractorMOG2(
@@ -224,6 +549,13 @@ class SilhouetteExtractor:
         if (img.shape[1], img.shape[0]) == self._work_size:
             return np.ascontiguousarray(img)
         return np.asarray(cv2.resize(img, self._work_size, interpolation=cv2.INTER_AREA), np.uint8)
+
+    def _blur(self, small: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        k = self.params.blur_px
+        if k <= 1:
+            return small
+        k += 1 - k % 2  # an odd kernel
+        return np.asarray(cv2.GaussianBlur(small, (k, k), 0), np.uint8)
 
     # -- the per-frame step -----------------------------------------------------------------
 
@@ -252,6 +584,8 @@ class SilhouetteExtractor:
                 f"{frame.shape[1]}x{frame.shape[0]}; use one extractor per camera and resolution"
             )
         small = self._to_work(frame)
+        if self._bg is not None:
+            small = self._blur(small)  # against compression blocks (image mode only)
         fg = self._foreground(small)
         fg = self._clean(fg)
         person = self._select(fg)
@@ -276,7 +610,15 @@ class SilhouetteExtractor:
         chroma = np.abs(
             img / (img.sum(axis=2, keepdims=True) + 1.0) - self._bg / bright_bg[..., None]
         )
-        shadow = (ratio >= lo) & (ratio <= hi) & (chroma.max(axis=2) < 0.04)
+        # ... and the background's texture kept: a cast shadow darkens the grass blade by
+        # blade, while grey clothes over a grey wall replace its texture with their own
+        texture = _texture_match(img.sum(axis=2), bright_bg, self.params.shadow_window)
+        shadow = (
+            (ratio >= lo)
+            & (ratio <= hi)
+            & (chroma.max(axis=2) < self.params.shadow_chroma)
+            & (texture > self.params.shadow_texture)
+        )
         return np.where(fg & ~shadow, np.uint8(255), np.uint8(0))
 
     def _clean(self, fg: NDArray[np.uint8]) -> NDArray[np.uint8]:
@@ -289,11 +631,18 @@ class SilhouetteExtractor:
     def _select(
         self, fg: NDArray[np.uint8]
     ) -> tuple[NDArray[np.uint8], tuple[int, int, int, int]] | None:
-        """The largest person-sized blob (plus the fragments touching its box), or None."""
+        """The walker's blob (plus the fragments within its box, holes filled), or None.
+
+        Sets ``self.quality``: "none" (no foreground), "too_small" (nothing
+        person-sized), else "cut" (touches the image border), "fragmented"
+        (joined from pieces, or much smaller than it usually is) or "ok".
+        """
         p = self.params
         wh = fg.shape[0] * fg.shape[1]
         n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
         if n <= 1:
+            self._walker.choose([], [])
+            self.quality = "none"
             return None
         areas = stats[1:, cv2.CC_STAT_AREA]
         widths = stats[1:, cv2.CC_STAT_WIDTH].astype(np.float64)
@@ -305,9 +654,17 @@ class SilhouetteExtractor:
             & (aspect >= p.aspect_range[0])
             & (aspect <= p.aspect_range[1])
         )
-        if not ok.any():
+        candidates = [int(i) + 1 for i in np.flatnonzero(ok)]
+        boxes = [
+            (int(stats[i, 0]), int(stats[i, 1]), int(stats[i, 0] + stats[i, 2]),
+             int(stats[i, 1] + stats[i, 3]))
+            for i in candidates
+        ]  # fmt: skip
+        pick = self._walker.choose(boxes, [float(stats[i, cv2.CC_STAT_AREA]) for i in candidates])
+        if pick is None:
+            self.quality = "too_small" if not candidates else "none"
             return None
-        best = int(np.argmax(np.where(ok, areas, -1))) + 1
+        best = candidates[pick]
         x, y, w, h = (int(v) for v in stats[best, :4])
         mx, my = p.merge_margin * w, p.merge_margin * h
         gx0, gy0, gx1, gy1 = x - mx, y - my, x + w + mx, y + h + my
@@ -324,8 +681,22 @@ class SilhouetteExtractor:
             if fx >= gx0 and fx + fw <= gx1 and fy >= gy0 and fy + fh <= gy1:
                 keep.append(i)
         mask = np.isin(labels, keep).astype(np.uint8) * 255
+        mask = fill_holes(mask, p.fill_hole_frac * float(stats[best, cv2.CC_STAT_AREA]))
         ys, xs = np.nonzero(mask)
         box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
+        extra = sum(int(stats[i, cv2.CC_STAT_AREA]) for i in keep[1:])
+        usual = self._walker.usual_area() or 0.0
+        if box[0] <= 0 or box[1] <= 0 or box[2] >= fg.shape[1] or box[3] >= fg.shape[0]:
+            self.quality = "cut"
+        elif (
+            extra > 0.1 * stats[best, cv2.CC_STAT_AREA]
+            or stats[best, cv2.CC_STAT_AREA] < 0.5 * usual
+            or box[3] - box[1] < 0.8 * (self._walker.usual_height() or 0.0)
+        ):
+            self.quality = "fragmented"
+        else:
+            self.quality = "ok"
+        self._pieces = len(keep)
         return mask, box
 
     def _learn(
@@ -346,7 +717,7 @@ class SilhouetteExtractor:
                 min(wh[0], int(np.ceil(x1 + mx))),
                 min(wh[1], int(np.ceil(y1 + my))),
             )
-            if self._freeze_box is not None and _overlap(box, self._freeze_box) > 0.8:
+            if self._freeze_box is not None and _iou(box, self._freeze_box) > 0.8:
                 self._freeze_age += 1  # not moving: the freeze may be a false detection
             else:
                 self._freeze_age = 0
@@ -401,22 +772,31 @@ class SilhouetteExtractor:
             full = cv2.resize(small_mask, (W, H), interpolation=cv2.INTER_LINEAR) > 127
         else:
             full = small_mask > 0
-        self.last = _describe(full)
+        self.last = _describe(full, pieces=self._pieces, quality=self.quality)
         if self.last is None:
             return np.zeros((H, W), np.bool_)
         return full
 
 
-def _overlap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> float:
-    """Intersection over union of two (x0, y0, x1, y1) boxes."""
-    ix = max(0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
+def _texture_match(a: NDArray[np.float32], b: NDArray[np.float32], win: int) -> NDArray[np.float32]:
+    """Local normalised cross-correlation (-1..1) of two grey images over win x win windows.
+
+    Flat windows (no texture to compare) read 1, so a shadow on a plain floor
+    is still recognised by its brightness and colour.
+    """
+    k = (win, win)
+    ma, mb = cv2.blur(a, k), cv2.blur(b, k)
+    va = np.maximum(cv2.blur(a * a, k) - ma * ma, 0.0)
+    vb = np.maximum(cv2.blur(b * b, k) - mb * mb, 0.0)
+    cov = cv2.blur(a * b, k) - ma * mb
+    flat = vb < 4.0  # grey levels^2 (summed BGR): no texture in the background here
+    ncc = cov / np.sqrt(va * vb + 1e-6)
+    return np.where(flat, np.float32(1.0), ncc).astype(np.float32)
 
 
-def _describe(mask: NDArray[np.bool_]) -> SilhouetteInfo | None:
+def _describe(
+    mask: NDArray[np.bool_], pieces: int = 1, quality: str = "ok"
+) -> SilhouetteInfo | None:
     """Area, box, centroid and foot point of a full-resolution mask (None when empty)."""
     ys, xs = np.nonzero(mask)
     if ys.size == 0:
@@ -430,4 +810,7 @@ def _describe(mask: NDArray[np.bool_]) -> SilhouetteInfo | None:
         centroid=(float(xs.mean()), float(ys.mean())),
         foot=(float(xs[low].mean()), float(y1)),
         frame_size=(mask.shape[1], mask.shape[0]),
+        pieces=pieces,
+        quality=quality,
+        edge=x0 <= 0 or y0 <= 0 or x1 >= mask.shape[1] - 1 or y1 >= mask.shape[0] - 1,
     )
