@@ -9,14 +9,14 @@ from __future__ import annotations
 from datetime import timedelta
 from typing import Any
 
-from fastapi import APIRouter, HTTPException, Response, status
+from fastapi import APIRouter, Depends, HTTPException, Response, status
 
-from gaitwatch.api.deps import CacheDep, SessionDep, SettingsDep
+from gaitwatch.api.deps import CacheDep, SessionDep, SettingsDep, known_query_only
 from gaitwatch.api.schemas import Balance
 from gaitwatch.storage import repository
 from gaitwatch.storage.reports import to_plain
 
-router = APIRouter(tags=["balance"])
+router = APIRouter(tags=["balance"], dependencies=[Depends(known_query_only)])
 
 
 @router.get(

@@ -8,16 +8,16 @@ import re
 from datetime import UTC, datetime, tzinfo
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Path, Query, status
+from fastapi import APIRouter, Depends, HTTPException, Path, Query, status
 from pydantic import AfterValidator, AwareDatetime, BeforeValidator
 
-from gaitwatch.api.deps import SessionDep, SettingsDep
+from gaitwatch.api.deps import SessionDep, SettingsDep, known_query_only
 from gaitwatch.api.schemas import EpisodeDetail, EpisodeOut, EpisodePage, StepOut, StrideOut
 from gaitwatch.storage import repository
 from gaitwatch.storage.models import STEP_FIELDS, STRIDE_FIELDS, Episode
 from gaitwatch.storage.types import format_utc, parse_utc
 
-router = APIRouter(prefix="/episodes", tags=["episodes"])
+router = APIRouter(prefix="/episodes", tags=["episodes"], dependencies=[Depends(known_query_only)])
 
 MAX_LIMIT = 500
 MAX_ID = 2**63 - 1

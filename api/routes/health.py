@@ -5,14 +5,15 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Depends, Request
 from fastapi.responses import JSONResponse
 
+from gaitwatch.api.deps import known_query_only
 from gaitwatch.api.schemas import Health
 
 logger = logging.getLogger(__name__)
 
-router = APIRouter(tags=["health"])
+router = APIRouter(tags=["health"], dependencies=[Depends(known_query_only)])
 
 
 @router.get("/health", response_model=Health, summary="Daemon liveness (no token needed)")

@@ -6,13 +6,13 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query, status
+from fastapi import APIRouter, Depends, HTTPException, Query, status
 
-from gaitwatch.api.deps import SessionDep
+from gaitwatch.api.deps import SessionDep, known_query_only
 from gaitwatch.api.schemas import NightlyReport
 from gaitwatch.storage import repository
 
-router = APIRouter(prefix="/reports", tags=["reports"])
+router = APIRouter(prefix="/reports", tags=["reports"], dependencies=[Depends(known_query_only)])
 
 
 @router.get(

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Depends, Query, Response
 
-from gaitwatch.api.deps import CacheDep, SessionDep, SettingsDep
+from gaitwatch.api.deps import CacheDep, SessionDep, SettingsDep, known_query_only
 from gaitwatch.api.schemas import Summary
 from gaitwatch.storage.summaries import summary
 
-router = APIRouter(tags=["summary"])
+router = APIRouter(tags=["summary"], dependencies=[Depends(known_query_only)])
 
 MAX_DAYS = 366
 

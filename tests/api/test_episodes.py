@@ -93,6 +93,7 @@ def test_years_before_1000_compare_as_times(client: httpx.Client) -> None:
         ({"since": "0001-01-01T00:00:00+05:00"}, "outside the years 1-9999 in UTC"),
         ({"until": "9999-12-31T23:59:59-05:00"}, "outside the years 1-9999 in UTC"),
         ({"until": "0.5"}, "not an ISO 8601 date-time"),
+        ({"sinse": "2026-12-01T08:00:00Z"}, "unknown query parameter(s) 'sinse'"),
         ({"since": "1700000000"}, "not an ISO 8601 date-time"),
         (
             {
