@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import os
 import secrets
+import stat
 from pathlib import Path
 
 logger = logging.getLogger(__name__)
@@ -26,8 +27,13 @@ def load_or_create_token(path: str | os.PathLike[str]) -> str:
         When the file exists but holds no usable token (empty or too short).
     """
     path = Path(path)
+    if path.is_symlink():
+        raise ValueError(
+            f"the API token file {path} is a symbolic link; gaitwatch will not read or chmod "
+            "its target: give [api] token_file a plain path"
+        )
     try:
-        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY | os.O_NOFOLLOW, 0o600)
     except FileExistsError:
         return _read(path)
     except FileNotFoundError:
@@ -46,13 +52,33 @@ def load_or_create_token(path: str | os.PathLike[str]) -> str:
 
 
 def _read(path: Path) -> str:
-    mode = path.stat().st_mode & 0o777
-    if mode & 0o077:
-        logger.warning(
-            "API token file %s is readable by others (mode %o); setting 0600", path, mode
+    # O_NOFOLLOW and fstat/fchmod on the open file: a link swapped in meanwhile is refused
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError as exc:
+        raise ValueError(
+            f"cannot open the API token file {path} ({exc.strerror}); give [api] token_file "
+            "the path of a plain file, or of none (it is created)"
+        ) from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        raise ValueError(
+            f"the API token file {path} is not a regular file; give [api] token_file the "
+            "path of a file (it is created when absent)"
         )
-        path.chmod(0o600)
-    token = path.read_text(encoding="ascii").strip()
+    with os.fdopen(fd, "rb") as f:
+        mode = st.st_mode & 0o777
+        if mode & 0o077:
+            logger.warning(
+                "API token file %s is readable by others (mode %o); setting 0600", path, mode
+            )
+            os.fchmod(f.fileno(), 0o600)
+        raw = f.read(4096)
+    try:
+        token = raw.decode("ascii").strip()
+    except UnicodeDecodeError:
+        token = ""
     if len(token) < MIN_TOKEN_CHARS:
         raise ValueError(
             f"the API token file {path} holds no usable token (fewer than {MIN_TOKEN_CHARS} "

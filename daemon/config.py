@@ -15,7 +15,7 @@ import tomllib
 from dataclasses import dataclass
 from datetime import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
 from pydantic import (
@@ -175,6 +175,58 @@ class ReportsConfig(BaseConfig):
         return time(int(h), int(m))
 
 
+# The unit's TimeoutStopSec (deploy/gaitwatch.service): systemd kills gaitwatch after it.
+UNIT_TIMEOUT_STOP_S = 60.0
+# What stop() needs beside the workers' grace: capture and pipeline threads, the writer's
+# last transaction and the API's shutdown.
+STOP_MARGIN_S = 20.0
+
+
+class TrackerOverrides(BaseConfig):
+    """``[workers.tracker]``: typed overrides of the tracker's defaults (names of
+    `gaitwatch.daemon.workers.TRACKER_KEYS` and ``IPF_KEYS``); every key optional.
+
+    Strict types: ``M = "abc"`` or ``builds = "x"`` fail here, with the key named, instead of
+    in every episode's worker. Bounds are the range in which the tracker still works.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+    target_px: float | None = Field(default=None, gt=8, le=2000, description="person height, px")
+    min_person_px: int | None = Field(default=None, ge=1, description="smallest silhouette, px")
+    init_refine_iterations: int | None = Field(default=None, ge=0, le=1000)
+    init_noise_scale: float | None = Field(default=None, gt=0, le=100)
+    refine_M: int | None = Field(default=None, ge=0, le=100_000)
+    leg_search: bool | None = None
+    ankle_search: bool | None = None
+    legs_swap: bool | None = None
+    walk_backward: bool | None = None
+    builds: list[float] | None = Field(
+        default=None, min_length=1, max_length=64, description="girth factors tried"
+    )
+    floor_level: bool | None = None
+    retrack_frames: int | None = Field(default=None, ge=0, le=10_000)
+    M: int | None = Field(default=None, ge=1, le=100_000, description="particles kept")
+    interval_deg: float | None = Field(default=None, ge=0, le=180)
+    grid_points: int | None = Field(default=None, ge=1, le=15)
+    noise_per: Literal["group", "particle"] | None = None
+    grounded: bool | None = None
+
+    @field_validator("builds")
+    @classmethod
+    def _positive_builds(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and not all(0.3 <= b <= 3.0 for b in v):
+            raise ValueError("each build is a girth factor between 0.3 and 3.0 (1.0 = average)")
+        return v
+
+    def overrides(self) -> dict[str, Any]:
+        """The keys set, as `gaitwatch.daemon.workers.tracker_config` takes them."""
+        out = self.model_dump(exclude_none=True)
+        if "builds" in out:
+            out["builds"] = tuple(out["builds"])
+        return out
+
+
 class WorkersConfig(BaseConfig):
     count: int = Field(default=1, ge=1, le=32, description="tracker worker processes")
     queue_size: int = Field(
@@ -187,12 +239,24 @@ class WorkersConfig(BaseConfig):
         default=900.0, gt=0, description="a worker busy longer on one episode is killed (hung)"
     )
     stop_timeout_s: float = Field(
-        default=20.0, ge=0, description="on SIGTERM, how long in-flight episodes may still finish"
+        default=20.0,
+        ge=0,
+        le=UNIT_TIMEOUT_STOP_S - STOP_MARGIN_S,
+        description="on SIGTERM, how long in-flight episodes may still finish; at most "
+        "the unit's TimeoutStopSec=60 less 20 s for writing and closing",
     )
-    tracker: dict[str, int | float | bool | str] = Field(
+    tracker: dict[str, Any] = Field(
         default_factory=dict,
-        description="TrackerConfig overrides (particles, iterations...), checked at start-up",
+        description="TrackerConfig overrides (M, interval_deg, builds...), typed, see "
+        "TrackerOverrides",
     )
+
+    @field_validator("tracker", mode="before")
+    @classmethod
+    def _typed_tracker(cls, v: Any) -> dict[str, Any]:
+        if isinstance(v, TrackerOverrides):
+            return v.overrides()
+        return TrackerOverrides.model_validate(v).overrides()
 
 
 class SegmentationConfig(BaseConfig):
@@ -317,13 +381,19 @@ def _messages(exc: ValidationError) -> list[str]:
         elif err["type"] == "missing":
             msg = "missing (required)"
         msg = msg.removeprefix("Value error, ")
+        if loc and loc[-1] == "stop_timeout_s" and err["type"] == "less_than_equal":
+            msg += (
+                f" s: the unit's TimeoutStopSec={UNIT_TIMEOUT_STOP_S:g} kills gaitwatch before "
+                f"it has written and closed ({STOP_MARGIN_S:g} s); raise TimeoutStopSec too"
+            )
         msgs.append(f"{_loc(loc)}: {msg}")
     return list(dict.fromkeys(msgs))
 
 
 def _resolve(base: Path, p: Path) -> Path:
     p = p.expanduser()
-    return p if p.is_absolute() else (base / p).resolve()
+    # normpath, not resolve(): a symbolic link must stay visible to path_problems
+    return p if p.is_absolute() else Path(os.path.normpath(base / p))
 
 
 def parse_config(doc: dict[str, Any], base_dir: Path | None = None) -> DaemonConfig:
@@ -367,8 +437,11 @@ def load_cameras(cfg: DaemonConfig) -> list[Camera]:
     for i, c in enumerate(cfg.cameras):
         key = f"cameras[{i}].calibration"
         try:
-            doc = tomllib.loads(c.calibration.read_text())
+            doc = tomllib.loads(read_utf8(c.calibration))
             cams = parse_calibration(doc)
+        except UnicodeDecodeError as exc:
+            errors.append(f"{key}: {c.calibration} is not UTF-8 text ({_bad_byte(exc)})")
+            continue
         except OSError as exc:
             errors.append(f"{key}: cannot read {c.calibration}: {exc.strerror or exc}")
             continue
@@ -407,7 +480,11 @@ def load_config(path: str | os.PathLike[str] | None = None) -> RuntimeConfig:
     """Read, validate and derive the whole configuration; `ConfigError` on any mistake."""
     p = config_path(path)
     try:
-        text = p.read_text()
+        text = read_utf8(p)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            [f"config file {p}: not UTF-8 text ({_bad_byte(exc)}); save it as UTF-8"]
+        ) from None
     except OSError as exc:
         raise ConfigError(
             [
@@ -424,7 +501,58 @@ def load_config(path: str | os.PathLike[str] | None = None) -> RuntimeConfig:
 
 
 def runtime(cfg: DaemonConfig, path: Path | None = None) -> RuntimeConfig:
-    """Derive the runtime values and check what needs more than one key."""
+    """Derive the runtime values and check what needs more than one key, or the disk."""
+    problems = path_problems(cfg)
+    if problems:
+        raise ConfigError(problems)
     cameras = load_cameras(cfg)
     cfg.segmentation.params()
     return RuntimeConfig(config=cfg, cameras=cameras, path=path)
+
+
+def read_utf8(path: Path) -> str:
+    """The text of ``path``; UnicodeDecodeError when it is not UTF-8 (OSError as usual)."""
+    if path.is_dir():
+        raise IsADirectoryError(21, "it is a folder, not a file")
+    return path.read_bytes().decode("utf-8")
+
+
+def _bad_byte(exc: UnicodeDecodeError) -> str:
+    return f"byte 0x{exc.object[exc.start]:02x} at offset {exc.start}"
+
+
+def _existing_parent(p: Path) -> Path:
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _writable_place(key: str, p: Path) -> str | None:
+    """Why a file gaitwatch writes at ``p`` cannot be there, or None."""
+    if p.is_symlink():
+        return (
+            f"{key}: {p} is a symbolic link; gaitwatch writes its own file there and will "
+            "not follow a link (its target would be read and chmod-ed); give a plain path"
+        )
+    if p.is_dir():
+        return f"{key}: {p} is a folder; give the path of a file in it, e.g. {p / p.name}"
+    if p.exists():
+        if not p.is_file():
+            return f"{key}: {p} is not a regular file"
+        if not os.access(p, os.W_OK):
+            return f"{key}: {p} is not writable by this user (read-only or immutable)"
+    folder = _existing_parent(p.parent)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"{key}: cannot write in {folder} (read-only or not this user's); make it writable"
+    return None
+
+
+def path_problems(cfg: DaemonConfig) -> list[str]:
+    """The files the daemon writes (database, token): folders, links, read-only places."""
+    out = [_writable_place("storage.database", cfg.storage.database)]
+    if cfg.api.enabled:
+        token = _writable_place("api.token_file", cfg.api.token_file)
+        if token and cfg.api.token_file.is_file() and not cfg.api.token_file.is_symlink():
+            token = None  # an existing token is only read; it need not be writable
+        out.append(token)
+    return [m for m in out if m]

@@ -129,3 +129,19 @@ def test_api_readers_while_a_writer_records_episodes(tmp_path: Path) -> None:
     assert total == n
     writer_db.close()
     reader_db.close()
+
+
+def test_token_path_that_is_a_link_or_a_folder_is_refused_untouched(tmp_path: Path) -> None:
+    target = tmp_path / "elsewhere"
+    target.write_text("a" * 43 + "\n")
+    target.chmod(0o644)
+    link = tmp_path / "api-token"
+    link.symlink_to(target)
+    with pytest.raises(ValueError, match="symbolic link"):
+        load_or_create_token(link)
+    assert target.stat().st_mode & 0o777 == 0o644
+    folder = tmp_path / "tokens"
+    folder.mkdir(mode=0o755)
+    with pytest.raises(ValueError, match="not a regular file"):
+        load_or_create_token(folder)
+    assert folder.stat().st_mode & 0o777 == 0o755

@@ -130,7 +130,7 @@ def test_validate_config_command(
         '[[cameras]]\nname = "a"\ncalibration = "calib.toml"\n[workers.tracker]\nparticles = 5\n'
     )
     assert main(["run", "--config", str(tracker), "--validate-config"]) == 2
-    assert "workers.tracker: unknown key(s) particles" in capsys.readouterr().err
+    assert "workers.tracker.particles: unknown key" in capsys.readouterr().err
 
 
 def test_example_config_is_valid(tmp_path: Path) -> None:
@@ -154,3 +154,80 @@ def test_loop_is_for_video_files_only() -> None:
         assert kind in msg and "remove loop" in msg
     (msg,) = _errors(cam("walk.mp4", loop="sometimes"))
     assert msg.startswith("cameras[0].loop: ")
+
+
+def _validate(tmp_path: Path, text: str, capsys: pytest.CaptureFixture[str]) -> str:
+    cfg = _write(tmp_path, '[[cameras]]\nname = "a"\ncalibration = "calib.toml"\n' + text)
+    assert main(["run", "--config", str(cfg), "--validate-config"]) == 2
+    return capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ('M = "abc"', "workers.tracker.M: Input should be a valid integer"),
+        ('builds = "x"', "workers.tracker.builds: Input should be a valid list"),
+        ("builds = [1.0, 9.0]", "girth factor between 0.3 and 3.0"),
+        ("grid_points = 0", "workers.tracker.grid_points: Input should be greater than"),
+        ('noise_per = "each"', "workers.tracker.noise_per: Input should be 'group' or"),
+        ('leg_search = "yes"', "workers.tracker.leg_search: Input should be a valid boolean"),
+    ],
+)
+def test_tracker_table_is_typed_and_bounded(
+    tmp_path: Path, table: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert message in _validate(tmp_path, f"[workers.tracker]\n{table}\n", capsys)
+
+
+def test_tracker_overrides_reach_the_tracker_as_its_types() -> None:
+    from gaitwatch.daemon.workers import tracker_config
+
+    cfg = parse_config({**MINIMAL, "workers": {"tracker": {"M": 27, "builds": [1.0, 1.1]}}})
+    assert cfg.workers.tracker == {"M": 27, "builds": (1.0, 1.1)}
+    tc = tracker_config(cfg.workers.tracker)
+    assert tc.ipf.M == 27 and tc.builds == (1.0, 1.1)
+
+
+def test_stop_timeout_beyond_the_units_stop_timeout_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    err = _validate(tmp_path, "[workers]\nstop_timeout_s = 100\n", capsys)
+    assert "workers.stop_timeout_s" in err and "TimeoutStopSec=60" in err
+    unit = (REPO_ROOT / "deploy" / "gaitwatch.service").read_text()
+    from gaitwatch.daemon.config import STOP_MARGIN_S, UNIT_TIMEOUT_STOP_S
+
+    assert f"TimeoutStopSec={UNIT_TIMEOUT_STOP_S:g}\n" in unit
+    assert STOP_MARGIN_S > 0
+
+
+def test_non_utf8_config_and_calibration_are_named(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = _write(tmp_path, "")
+    cfg.write_bytes(b'[[cameras]]\nname = "caf\xe9"\ncalibration = "calib.toml"\n')
+    assert main(["run", "--config", str(cfg), "--validate-config"]) == 2
+    assert "not UTF-8 text (byte 0xe9 at offset 23)" in capsys.readouterr().err
+    cfg.write_text('[[cameras]]\nname = "a"\ncalibration = "calib.toml"\n')
+    (tmp_path / "calib.toml").write_bytes(b"# \xff\n")
+    assert main(["run", "--config", str(cfg), "--validate-config"]) == 2
+    err = capsys.readouterr().err
+    assert "cameras[0].calibration:" in err and "is not UTF-8 text" in err
+
+
+def test_database_and_token_paths_that_are_folders_or_links_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "dbdir").mkdir(mode=0o755)
+    err = _validate(tmp_path, '[storage]\ndatabase = "dbdir"\n', capsys)
+    assert "storage.database:" in err and "is a folder" in err
+    assert (tmp_path / "dbdir").stat().st_mode & 0o777 == 0o755  # untouched
+    secret = tmp_path / "secret.txt"
+    secret.write_text("x" * 40)
+    secret.chmod(0o644)
+    (tmp_path / "token-link").symlink_to(secret)
+    err = _validate(tmp_path, '[api]\ntoken_file = "token-link"\n', capsys)
+    assert "api.token_file:" in err and "symbolic link" in err
+    assert secret.stat().st_mode & 0o777 == 0o644  # the target is left alone
+    (tmp_path / "tokdir").mkdir()
+    err = _validate(tmp_path, '[api]\ntoken_file = "tokdir"\n', capsys)
+    assert "api.token_file:" in err and "is a folder" in err
