@@ -8,7 +8,6 @@ frame, and nothing of a frame is written anywhere.
 from __future__ import annotations
 
 import logging
-import tomllib
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -18,15 +17,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker import Tracker, TrackerConfig, TrackResult
-from gaitwatch.tracker.camera import CalibrationError, Camera, parse_calibration
+from gaitwatch.tracker.camera import CalibrationError, Camera
 from gaitwatch.tracker.floor_level import MAX_LEVEL_DEG, TILT_WARN_DEG, Levelling
 from gaitwatch.tracker.joints import JOINTS
-from gaitwatch.tracker.silhouette import SilhouetteExtractor
+from gaitwatch.tracker.silhouette import SilhouetteExtractor, estimate_background, quality_runs
 from gaitwatch.tracker.view_check import VIEWS_APART_M, ViewAgreement
 
 logger = logging.getLogger(__name__)
 
 MIN_HEIGHT_M, MAX_HEIGHT_M = 0.5, 2.5
+# The clip's own background: the median of this many frames sampled evenly over the whole
+# clip, each held at most this wide (the extractor segments at 320 px), only in memory.
+BACKGROUND_SAMPLES, BACKGROUND_WIDTH = 50, 640
+POOR_SILHOUETTE_FRAC = 0.1  # warn when more of the frames with a person than this are poor
 
 
 class AnalyzeError(Exception):
@@ -34,19 +37,14 @@ class AnalyzeError(Exception):
 
 
 def load_calibration_file(path: Path) -> list[Camera]:
-    """Cameras of a calibration TOML file, with errors naming the file, table and key."""
+    """Cameras of a calibration file, TOML or Qualisys ``.qca.txt`` (told apart by content,
+    `calibrate.formats`), with errors naming the file, table and key."""
+    from gaitwatch.daemon.calibrate.formats import read_calibration
+
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise AnalyzeError(f"calibration {path}: cannot read it ({exc.strerror})") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise AnalyzeError(f"calibration {path}: not valid TOML ({exc})") from None
-    try:
-        return parse_calibration(doc)
+        return read_calibration(Path(path))
     except CalibrationError as exc:
-        raise AnalyzeError(f"calibration {path}: {exc}") from None
+        raise AnalyzeError(str(exc)) from None
 
 
 def check_height(height_m: float) -> float:
@@ -138,16 +136,106 @@ def log_view_agreement(check: ViewAgreement, what: str, hint: str) -> None:
     )  # fmt: skip
 
 
+def clip_backgrounds(
+    videos: Sequence[Path], cameras: list[Camera], n_frames: int
+) -> list[NDArray[np.uint8] | None]:
+    """Each camera's background estimated from its own clip (`estimate_background`).
+
+    A first pass over the videos: frames are decoded and dropped, and only
+    `BACKGROUND_SAMPLES` of them, sampled evenly over the whole clip and scaled
+    to at most `BACKGROUND_WIDTH`, are held in memory for the median; nothing
+    is written. Returns full-size images, one per camera; None for a camera
+    whose first frame shows nobody against that estimate (its background
+    model then learns the empty scene from the first frames, as before).
+    """
+    caps, _, _ = open_videos(videos, cameras)
+    wanted = set(np.linspace(0, max(n_frames - 1, 0), BACKGROUND_SAMPLES).round().astype(int))
+    samples: list[list[NDArray[np.uint8]]] = [[] for _ in caps]
+    sizes: list[tuple[int, int]] = [tuple(cam.size) for cam in cameras]  # type: ignore[misc]
+    try:
+        for index in range(n_frames):
+            for k, cap in enumerate(caps):
+                if index not in wanted:
+                    cap.grab()
+                    continue
+                ok, frame = cap.read()
+                if not ok or frame is None:
+                    continue
+                w, h = frame.shape[1], frame.shape[0]
+                scale = min(1.0, BACKGROUND_WIDTH / float(w))
+                small = cv2.resize(frame, (round(w * scale), round(h * scale)), cv2.INTER_AREA)
+                samples[k].append(np.asarray(small, np.uint8))
+                del frame
+    finally:
+        for cap in caps:
+            cap.release()
+    images = []
+    for cam, size, frames in zip(cameras, sizes, samples, strict=True):
+        if len(frames) < 3:
+            raise AnalyzeError(
+                f"camera [{cam.table}]: only {len(frames)} frame(s) could be read to estimate "
+                "the background; give --background IMAGE of the empty scene"
+            )
+        bg = estimate_background(frames)
+        probe = SilhouetteExtractor(background=bg)
+        probe.apply(frames[0])
+        if probe.last is None:
+            # the first frame shows the empty scene: the background model learns it there,
+            # as with a person who walks into an empty room
+            images.append(None)
+            logger.info("camera [%s]: the first frame shows the empty scene", cam.table)
+            continue
+        images.append(np.asarray(cv2.resize(bg, size, interpolation=cv2.INTER_LINEAR), np.uint8))
+        logger.info(
+            "camera [%s]: someone is in view from the first frame and no --background was "
+            "given, so the background was estimated from %d frames of the clip (temporal "
+            "median, people left out)", cam.table, len(frames),
+        )  # fmt: skip
+    return images
+
+
+def log_silhouette_quality(quality: dict[int, list[str]], cameras: list[Camera]) -> None:
+    """Warn, per camera, when many frames' silhouettes are fragmented, cut or too small,
+    naming the frames and what to do; a poor silhouette is never tracked silently."""
+    hints = {
+        "fragmented": "clothes close to the background's colour, or a background that changed: "
+        "give --background IMAGE of the empty scene, or light the room evenly",
+        "cut": "the body leaves the image: place the camera so the whole body, feet "
+        "included, is in view",
+        "too_small": "the person is too small or too faint: move the camera closer, or give "
+        "--background IMAGE of the empty scene",
+    }
+    for k, cam in enumerate(cameras):
+        flags = {i: q[k] for i, q in quality.items() if k < len(q)}
+        present = [i for i, f in flags.items() if f != "none"]
+        if not present:
+            continue
+        for flag, hint in hints.items():
+            runs = quality_runs(flags, flag)
+            count = sum(b - a + 1 for a, b in runs)
+            if count <= POOR_SILHOUETTE_FRAC * len(present):
+                continue
+            where = ", ".join(f"{a}-{b}" if b > a else f"{a}" for a, b in runs[:8])
+            more = f" and {len(runs) - 8} more runs" if len(runs) > 8 else ""
+            logger.warning(
+                "camera [%s]: the silhouette is %s on %d of the %d frames with a person "
+                "(%.0f %%; frames %s%s): %s", cam.table, flag.replace("_", " "), count,
+                len(present), 100.0 * count / len(present), where, more, hint,
+            )  # fmt: skip
+
+
 def segmented_frames(
     videos: Sequence[Path],
     cameras: list[Camera],
     extractors: list[SilhouetteExtractor],
     counts: dict[str, int],
+    quality: dict[int, list[str]] | None = None,
 ) -> Iterator[list[NDArray[np.bool_]] | None]:
     """Each frame's silhouettes, one per camera, decoded and segmented one frame at a time.
 
     None for a frame OpenCV could not segment (counted in ``counts["corrupt"]``);
-    ``counts["read"]`` is the frames read. The pixels go no further than here.
+    ``counts["read"]`` is the frames read; ``quality[index]``, when given, gets
+    each camera's `SilhouetteExtractor.quality`. The pixels go no further than here.
     """
     caps, _, _ = open_videos(videos, cameras)
     counts.update(read=0, corrupt=0)
@@ -163,6 +251,8 @@ def segmented_frames(
             counts["read"] += 1
             try:
                 masks = [ext.apply(f) for ext, f in zip(extractors, frames, strict=True)]
+                if quality is not None:
+                    quality[index] = [ext.quality for ext in extractors]
             except cv2.error:
                 counts["corrupt"] += 1
                 logger.warning("frame %d: could not be segmented; skipped", index)
@@ -206,19 +296,22 @@ def analyze_videos(
         raise AnalyzeError("the video does not state its frame rate: give it with --fps")
     if backgrounds and len(backgrounds) != len(cameras):
         raise AnalyzeError(f"{len(backgrounds)} --background image(s) for {len(cameras)} camera(s)")
-    images = (
+    # a person in view from the first frame leaves no empty-room frame to learn from:
+    # without --background, the clip's own median is the background
+    images: list[NDArray[np.uint8] | None] = (
         [load_background(bg, cam) for bg, cam in zip(backgrounds, cameras, strict=True)]
         if backgrounds
-        else [None] * len(cameras)
+        else clip_backgrounds(videos, cameras, n_frames)
     )
 
     def extractors() -> list[SilhouetteExtractor]:
         return [SilhouetteExtractor(background=img) for img in images]
 
     counts: dict[str, int] = {}
+    quality: dict[int, list[str]] = {}  # the last pass's flags per frame win
 
     def frames() -> Iterator[list[NDArray[np.bool_]] | None]:
-        return segmented_frames(videos, cameras, extractors(), counts)
+        return segmented_frames(videos, cameras, extractors(), counts, quality)
 
     def report(name: str, done: int) -> None:
         follow = level_progress if name == "levelling" else progress
@@ -229,6 +322,7 @@ def analyze_videos(
         frames, cameras, height_m, rate, rng=rng, progress=report
     )
     log_levelling(result.levelling, f"camera [{cameras[0].table}]")
+    log_silhouette_quality(quality, cameras)
     order = ", ".join(f"[{cam.table}]" for cam in cameras)
     log_view_agreement(
         result.view_check, "analyze", f"are the videos given in the calibration's order ({order})?"

@@ -59,6 +59,7 @@ __all__ = [
     "SilhouetteInfo",
     "WalkerSelector",
     "estimate_background",
+    "quality_runs",
     "walker_mask",
 ]
 
@@ -457,6 +458,21 @@ def walker_mask(
     if best == 0:
         return np.zeros(m.shape, np.bool_)
     return np.asarray(labels == best)
+
+
+def quality_runs(flags: dict[int, str], flag: str) -> list[tuple[int, int]]:
+    """Runs ``(first, last)`` of consecutive frame indices whose quality is ``flag``.
+
+    >>> quality_runs({0: "ok", 1: "cut", 2: "cut", 3: "ok", 5: "cut"}, "cut")
+    [(1, 2), (5, 5)]
+    """
+    runs: list[tuple[int, int]] = []
+    for i in sorted(k for k, v in flags.items() if v == flag):
+        if runs and i == runs[-1][1] + 1:
+            runs[-1] = (runs[-1][0], i)
+        else:
+            runs.append((i, i))
+    return runs
 
 
 def fill_holes(mask: NDArray[np.uint8], max_area: float) -> NDArray[np.uint8]:

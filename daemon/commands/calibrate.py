@@ -136,6 +136,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, default=60.0, help="live source: look this long (60)")
     p.set_defaults(_step=_run_check)
 
+    p = sub.add_parser("convert", help="another tool's calibration (Qualisys .qca.txt) to TOML")
+    p.add_argument("input", metavar="IN", type=Path, help="Pose2Sim TOML or Qualisys .qca.txt")
+    p.add_argument("--out", required=True, type=Path, help="calibration TOML to write")
+    p.add_argument("--binning", type=int, default=1, help="Qualisys pixel binning (default 1)")
+    p.add_argument("--video", nargs="*", default=[], help="videos, in camera order, to check sizes")
+    p.set_defaults(_step=_run_convert)
+
 
 def run(args: argparse.Namespace) -> int:
     """Run one step; errors become one line on stderr and a non-zero status."""
@@ -147,6 +154,14 @@ def run(args: argparse.Namespace) -> int:
     except (BoardError, SourceError, calibfile.CalibFileError, ValueError, OSError) as exc:
         print(f"gaitwatch calibrate {args.step}: {exc}", file=sys.stderr)
         return EXIT_ERROR
+
+
+def _run_convert(args: argparse.Namespace) -> int:
+    from gaitwatch.daemon.calibrate.formats import convert_file
+
+    for line in convert_file(args.input, args.out, args.binning, args.video):
+        print(line)
+    return 0
 
 
 def _run_board(args: argparse.Namespace) -> int:
