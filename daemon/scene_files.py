@@ -264,7 +264,7 @@ def mocap_scene_files(
         the walk was not lengthened (repeated cycles have no plate).
     """
     from gaitwatch.synth.mocap import load_trial, read_force_plate_events
-    from gaitwatch.synth.scene import BodyShape, render_scene
+    from gaitwatch.synth.scene import BodyShape, Room, render_scene
     from gaitwatch.synth.scene_setups import (
         estimate_height,
         perturb,
@@ -314,7 +314,11 @@ def mocap_scene_files(
     # the shoe's sole is drawn.
     feet = np.fmin.reduce([upright[f"{s}_{p}"][:, 2] for s in "lr" for p in ("heel", "toe")])
     stated = float(np.nanmedian(upright["head"][:, 2] - feet) + 1.1 * shape.head[2])
-    scene = render_scene(points, cams, rng=rng, body=shape, lead_in_frames=round(lead_in_s * fps))
+    # a far camera needs a room that reaches back to it
+    room = Room(y=(min(-5.0, -(distance_m or 0.0) - 0.5), 2.4))
+    scene = render_scene(
+        points, cams, rng=rng, body=shape, background=room, lead_in_frames=round(lead_in_s * fps)
+    )
     told = [perturb(c, rng) for c in cams] if calibration_error else None
     events: dict[str, list[float]] = {}
     duration = points["sacrum"].shape[0] / fps
