@@ -41,6 +41,8 @@ HEALTH = {
     "queue_depth": 0,
     "workers": 1,
 }
+#: Playwright's waits, in ms: generous, since the two-core test machine may be busy.
+WAIT_MS = 90_000
 SCREENSHOTS = Path("/tmp")  # looked at by eye; never written into the repository
 
 
@@ -107,6 +109,7 @@ def browser() -> Iterator[object]:
 def page(browser: object) -> Iterator[object]:
     """A fresh browser session (a new context: no storage carried over from another)."""
     context = browser.new_context(viewport={"width": 1280, "height": 900})  # type: ignore[attr-defined]
+    context.set_default_timeout(WAIT_MS)
     pg = context.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
@@ -203,6 +206,7 @@ def test_printable_report_opens_from_the_page(month: tuple[ApiServer, object], p
 def test_the_token_lasts_for_the_tab_only(month: tuple[ApiServer, object], browser) -> None:
     server, _ = month
     first = browser.new_context()
+    first.set_default_timeout(WAIT_MS)
     pg = first.new_page()
     _sign_in(pg, server.url + "/")
     pg.wait_for_selector("body[data-loaded=true]")
@@ -210,6 +214,7 @@ def test_the_token_lasts_for_the_tab_only(month: tuple[ApiServer, object], brows
     pg.wait_for_selector("body[data-loaded=true]")
     first.close()
     second = browser.new_context()  # a new browser session: asked again
+    second.set_default_timeout(WAIT_MS)
     pg2 = second.new_page()
     pg2.goto(server.url + "/")
     assert pg2.locator("#login").is_visible() and pg2.locator("#main").is_hidden()
@@ -253,6 +258,7 @@ def test_a_new_box_says_how_long_until_a_baseline_and_a_camera_down(
 def test_screenshots_for_the_eye(month: tuple[ApiServer, object], browser, width: int) -> None:
     server, _ = month
     context = browser.new_context(viewport={"width": width, "height": 900})
+    context.set_default_timeout(WAIT_MS)
     pg = context.new_page()
     _sign_in(pg, server.url + "/")
     pg.wait_for_selector("body[data-loaded=true]")

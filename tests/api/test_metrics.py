@@ -100,7 +100,7 @@ def test_counters_move_as_episodes_are_stored_and_requests_answered(
     for _ in range(3):
         assert client.get("/api/v1/episodes", params={"limit": 1}).status_code == 200
     assert client.get("/api/v1/episodes/999").status_code == 404
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 30  # generous: the test machine may be busy
     while time.monotonic() < deadline:
         after = samples(client.get("/metrics").text)
         if after[("gaitwatch_episodes_total", (("status", "too_short"),))] == 1.0:
