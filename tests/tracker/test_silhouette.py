@@ -239,3 +239,55 @@ def test_person_walking_in_during_warm_up_is_not_absorbed() -> None:
     _person(painted, 200 + 2 * 24)
     truth[(painted != room).any(axis=2)] = True
     assert _iou(mask, truth) > 0.85
+
+
+def test_background_from_the_clip_when_the_person_is_there_from_frame_0() -> None:
+    """No empty-room frame: the clip's median makes the background, and masks match truth."""
+    from gaitwatch.tracker.silhouette import estimate_background
+
+    rng = np.random.default_rng(11)
+    room = _room(rng)
+    xs = list(range(60, 540, 8))  # in view from the first frame, crossing the room
+    frames, truths = [], []
+    for x in xs:
+        frame = room.copy()
+        _person(frame, x)
+        frames.append(_noisy(frame, rng))
+        truths.append((frame != room).any(axis=2))
+    bg = estimate_background(frames[:: max(1, len(frames) // 30)])
+    assert np.abs(bg.astype(int) - room.astype(int)).max(axis=2).mean() < 3.0
+    ext = SilhouetteExtractor(background=bg)
+    ious = [_iou(ext.apply(f), t) for f, t in zip(frames, truths, strict=True)]
+    assert min(ious) > 0.8, min(ious)
+    # the first frame too, which MOG2 learnt as background
+    mog = SilhouetteExtractor()
+    assert _iou(mog.apply(frames[0]), truths[0]) < 0.1
+
+
+def test_walker_is_followed_not_the_largest_blob() -> None:
+    """A large blob jumping on the spot and a smaller one walking: the walker is chosen."""
+    rng = np.random.default_rng(12)
+    room = _room(rng)
+    ext = SilhouetteExtractor(background=room)
+    for k in range(40):
+        frame = room.copy()
+        _person(frame, 520, y_top=40 + (k % 2) * 10, w=70, h=260)  # jumper, larger
+        _person(frame, 60 + 6 * k, w=40, h=200)  # walker
+        mask = ext.apply(_noisy(frame, rng))
+    assert ext.last is not None and ext.last.quality == "ok"
+    x0, _, w, _ = ext.last.bbox
+    assert abs(x0 - (60 + 6 * 39)) <= 4 and w < 60
+    assert not mask[:, 500:].any()
+
+
+def test_quality_flags_a_cut_body() -> None:
+    rng = np.random.default_rng(13)
+    room = _room(rng)
+    ext = SilhouetteExtractor(background=room)
+    frame = room.copy()
+    _person(frame, 0)  # its left side at the image edge
+    ext.apply(_noisy(frame, rng))
+    assert ext.quality == "cut" and ext.last is not None and ext.last.edge
+    ext2 = SilhouetteExtractor(background=room)
+    ext2.apply(_noisy(room, rng))
+    assert ext2.quality == "none" and ext2.last is None
