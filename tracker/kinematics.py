@@ -2,8 +2,8 @@
 
 The same equations as `BodyModel.reference_frames` (plain numpy, kept as
 the reference the tests compare against), written per particle with 3x3
-matrices so the 6561 particles of a frame cost about a millisecond instead
-of the tens of milliseconds of batched numpy products.
+matrices so the 6561 particles of a frame cost a few milliseconds on one
+thread instead of the tens of milliseconds of batched numpy products.
 
 Point order of the output: `EXTENDED_POINTS`, the 19 `JOINTS` followed by
 the extra flesh points (trunk cone ends, hands).
@@ -96,11 +96,9 @@ def _put(P, n, k, base, R, vx, vy, vz):  # type: ignore[no-untyped-def]
         P[n, k, i] = base[i] + R[i, 0] * vx + R[i, 1] * vy + R[i, 2] * vz
 
 
-@nb.njit(cache=True, parallel=True)
-def forward_kinematics(Q, L):  # type: ignore[no-untyped-def]
-    """All 29 extended points (N, 29, 3) of configurations Q (N, 31); L the lengths vector."""
-    N = Q.shape[0]
-    P = np.empty((N, 29, 3))
+@nb.njit(cache=True)
+def _fk_range(Q, L, P, n0, n1):  # type: ignore[no-untyped-def]
+    """Points P[n] of configurations Q[n] for n0 <= n < n1; one set of scratch matrices."""
     H, thigh, shank, ankle_h, heel_b, toe_f, hip_hw = L[0], L[1], L[2], L[3], L[4], L[5], L[6]
     trunk, tdo, n2h, sh_hw, sh_drop, ua, fa, hand = (
         L[7],
@@ -113,17 +111,17 @@ def forward_kinematics(Q, L):  # type: ignore[no-untyped-def]
         L[14],
     )
     rh, rt = L[15], L[16]
-    for n in nb.prange(N):
+    tmp = np.empty((3, 3))
+    A = np.empty((3, 3))
+    B = np.empty((3, 3))
+    Rp = np.empty((3, 3))
+    Rt = np.empty((3, 3))
+    Rh = np.empty((3, 3))
+    R1 = np.empty((3, 3))
+    R2 = np.empty((3, 3))
+    R3 = np.empty((3, 3))
+    for n in range(n0, n1):
         q = Q[n]
-        tmp = np.empty((3, 3))
-        A = np.empty((3, 3))
-        B = np.empty((3, 3))
-        Rp = np.empty((3, 3))
-        Rt = np.empty((3, 3))
-        Rh = np.empty((3, 3))
-        R1 = np.empty((3, 3))
-        R2 = np.empty((3, 3))
-        R3 = np.empty((3, 3))
         root = q[0:3]
         # pelvis: heading (z), obliquity (x), tilt (y)
         _rot(2, q[3], A)
@@ -174,7 +172,37 @@ def forward_kinematics(Q, L):  # type: ignore[no-untyped-def]
             # ends at the heel, the toe tip and the sole (none below the floor)
             _put(P, n, 25 + side, P[n, 13 + side], R3, -heel_b + rh, 0.0, -ankle_h + rh)
             _put(P, n, 27 + side, P[n, 13 + side], R3, toe_f - rt, 0.0, -ankle_h + rt)
+
+
+@nb.njit(cache=True)
+def _fk_serial(Q, L):  # type: ignore[no-untyped-def]
+    P = np.empty((Q.shape[0], 29, 3))
+    _fk_range(Q, L, P, 0, Q.shape[0])
     return P
+
+
+@nb.njit(cache=True, parallel=True)
+def _fk_parallel(Q, L, chunks):  # type: ignore[no-untyped-def]
+    N = Q.shape[0]
+    P = np.empty((N, 29, 3))
+    size = (N + chunks - 1) // chunks
+    for c in nb.prange(chunks):
+        _fk_range(Q, L, P, c * size, min(N, (c + 1) * size))
+    return P
+
+
+#: Batches of fewer configurations than this run on one thread: waking the second
+#: costs more than it saves on a shared two-core machine (`render.PARALLEL_MIN`).
+PARALLEL_MIN = 4096
+
+
+def forward_kinematics(Q: NDArray[np.float64], L: NDArray[np.float64]) -> NDArray[np.float64]:
+    """All 29 extended points (N, 29, 3) of configurations Q (N, 31); L the lengths vector."""
+    Q = np.ascontiguousarray(Q, dtype=np.float64)
+    threads = nb.get_num_threads()
+    if threads > 1 and Q.shape[0] >= PARALLEL_MIN:
+        return _fk_parallel(Q, L, threads)  # type: ignore[no-any-return]
+    return _fk_serial(Q, L)  # type: ignore[no-any-return]
 
 
 def lengths_vector(shape: object) -> NDArray[np.float64]:

@@ -20,7 +20,7 @@ Recommended use::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.render import PackedSilhouette, overlap_counts, project_capsule_points
+from gaitwatch.tracker.render import PackedSilhouette, PackedViews, weigh_counts
 
 
 def paper_weight(
@@ -67,6 +67,15 @@ class FrameObservation:
     """The silhouettes of one frame from every camera."""
 
     views: list[CameraObservation]
+    # the views as the fused kernel takes them, packed on first use (views must not change after)
+    _packed: PackedViews | None = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def packed(self) -> PackedViews:
+        """The views' cameras and silhouettes in the arrays `render.weigh_counts` takes."""
+        if self._packed is None:
+            self._packed = PackedViews.of([(v.camera, v.silhouette) for v in self.views])
+        return self._packed
 
     @classmethod
     def from_masks(
@@ -108,13 +117,10 @@ class FrameObservation:
     def counts(
         self, model: BodyModel, Q: NDArray[np.float64]
     ) -> list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]:
-        """(Nc, Ns, Nm) per camera for configurations (N, 31)."""
-        P, ia, ib, rA, rB = model.capsule_points(Q)
-        out = []
-        for v in self.views:
-            a, b, ra, rb = project_capsule_points(v.camera, P, ia, ib, rA, rB)
-            out.append(overlap_counts(v.silhouette, a, b, ra, rb))
-        return out
+        """(Nc, Ns, Nm) per camera for configurations (N, 31), in one compiled call."""
+        packed = self.packed
+        nc, nm = weigh_counts(packed, *model.capsule_points(Q))
+        return [(nc[v], packed.areas[v] - nc[v], nm[v]) for v in range(len(self.views))]
 
     def weights(self, model: BodyModel, Q: NDArray[np.float64]) -> NDArray[np.float64]:
         """The paper's weight of each configuration (N, 31) -> (N,), mean over cameras."""

@@ -16,20 +16,36 @@ margin (half its height by default, further than any limb of the model can
 reach from a well-placed trunk). Model pixels outside it are not counted,
 which keeps the counts exact and the cost independent of the image size.
 
-`overlap_counts` works on a batch of particles at once in numba with
-``parallel=True``. `render_mask` draws one particle as a boolean image with
-the same span code, and `reference_mask` draws it pixel by pixel with plain
-numpy point-in-shape tests: tests compare the three.
+`weigh_counts` is the tracker's path: one compiled call projects the
+points of every particle into every camera, draws each capsule in two
+passes (the rows' spans in a branch-free loop that the compiler vectorises,
+then their bits) and counts with the popcnt instruction, particle after
+particle in one scratch buffer whose drawn rows it clears as it counts. It
+runs on both cores only for batches large enough to pay for waking the
+second thread (`PARALLEL_MIN`): on a shared two-core machine each parallel
+call waits for both threads to be scheduled, which cost 20 ms a call at a
+load of 15 (`scripts/profile_kernel.py --calls`).
+
+`project_capsule_points` + `overlap_counts` is the plain path, a row at a
+time: it gives the same counts bit for bit (tests compare them on random
+particles). `render_mask` draws one particle as a boolean image with the
+plain span code, and `reference_mask` draws it pixel by pixel with numpy
+point-in-shape tests: tests compare all of them.
 
 Recommended use::
 
-    from gaitwatch.tracker.render import project_capsules, overlap_counts
+    views = PackedViews.of([(camera, packed_silhouette), ...])
+    nc, nm = weigh_counts(views, *model.capsule_points(Q))     # (V, N) each
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.camera import Camera
@@ -332,6 +348,200 @@ def _overlap_counts(a, b, ra, rb, sil, roi_x0, roi_y0, roi_w):  # type: ignore[n
     return nc, nm
 
 
+# ------------------------------------------------- the tracker's fused kernel
+
+
+@intrinsic
+def _ctpop(typingctx, x):  # type: ignore[no-untyped-def]
+    """Bits set in a uint64, as LLVM's ctpop (one popcnt instruction)."""
+    if not isinstance(x, types.Integer):
+        return None
+    sig = types.uint64(types.uint64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        fn = builder.module.declare_intrinsic("llvm.ctpop", [args[0].type])
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+_FULL = np.uint64(0xFFFFFFFFFFFFFFFF)
+# _LOW[k]: the k lowest bits set, k = 0..64 (a shift by 64 would be undefined)
+_LOW = np.array([(1 << k) - 1 for k in range(65)], dtype=np.uint64)
+
+
+@nb.njit(cache=True, inline="always")
+def _edge_parts(x0, y0, x1, y1):  # type: ignore[no-untyped-def]
+    """A tangent edge as (ylo, yhi, xlo, xhi, dx/dy): row y in [ylo, yhi] meets it in
+    [xlo + (y - ylo) dx/dy, xhi + (y - ylo) dx/dy], one point but for a flat edge
+    (`_edge`'s numbers, arranged for a loop without branches)."""
+    if y0 > y1:
+        x0, y0, x1, y1 = x1, y1, x0, y0
+    if y1 == y0:
+        return y0, y1, min(x0, x1), max(x0, x1), 0.0
+    return y0, y1, x0, x0, (x1 - x0) / (y1 - y0)
+
+
+@nb.njit(cache=True, inline="always")
+def _draw_capsule(ax, ay, ar, bx, by, br, buf, roi, first, last, xs0, xs1):  # type: ignore[no-untyped-def]
+    """Draw one capsule, clipped to the ROI (x0, y0, w, h), into buf; extend [first, last].
+
+    The same spans as `_row_span` bit for bit (the same operations in the same
+    order; a candidate that does not reach a row enters the min / max as an
+    infinity instead of being skipped), computed for all rows in a loop
+    without branches, then set row by row.
+    """
+    roi_x0, roi_y0, roi_w, roi_h = roi[0], roi[1], roi[2], roi[3]
+    # clip in floating point first: a float beyond int64 has no integer value
+    ylo = int(np.ceil(max(min(ay - ar, by - br), roi_y0 - 1.0)))
+    yhi = int(np.floor(min(max(ay + ar, by + br), roi_y0 + roi_h)))
+    ylo = max(ylo, roi_y0)
+    yhi = min(yhi, roi_y0 + roi_h - 1)
+    if ylo > yhi:
+        return first, last
+    first = min(first, ylo - roi_y0)
+    last = max(last, yhi - roi_y0)
+    ok, p1x, p1y, p2x, p2y, q1x, q1y, q2x, q2y = _hull_tangents(ax, ay, ar, bx, by, br)
+    inf = np.inf
+    if ok:
+        e1y0, e1y1, e1l, e1h, e1s = _edge_parts(p1x, p1y, q1x, q1y)
+        e2y0, e2y1, e2l, e2h, e2s = _edge_parts(p2x, p2y, q2x, q2y)
+    else:  # one disc holds the other: no edge reaches any row
+        e1y0, e1y1, e1l, e1h, e1s = inf, -inf, 0.0, 0.0, 0.0
+        e2y0, e2y1, e2l, e2h, e2s = inf, -inf, 0.0, 0.0, 0.0
+    xl = roi_x0 - 1.0
+    xr = float(roi_x0 + roi_w)
+    xmin = float(roi_x0)
+    xmax = float(roi_x0 + roi_w - 1)
+    ar2 = ar * ar
+    br2 = br * br
+    n = yhi - ylo + 1
+    for k in range(n):
+        y = float(ylo + k)
+        dy = y - ay
+        h = np.sqrt(max(ar2 - dy * dy, 0.0))  # |dy| <= ar implies ar2 - dy * dy >= 0
+        inside = abs(dy) <= ar
+        lo = ax - h if inside else inf
+        hi = ax + h if inside else -inf
+        dy = y - by
+        h = np.sqrt(max(br2 - dy * dy, 0.0))
+        inside = abs(dy) <= br
+        lo = min(lo, bx - h if inside else inf)
+        hi = max(hi, bx + h if inside else -inf)
+        inside = (e1y0 <= y) and (y <= e1y1)
+        t = (y - e1y0) * e1s
+        lo = min(lo, e1l + t if inside else inf)
+        hi = max(hi, e1h + t if inside else -inf)
+        inside = (e2y0 <= y) and (y <= e2y1)
+        t = (y - e2y0) * e2s
+        lo = min(lo, e2l + t if inside else inf)
+        hi = max(hi, e2h + t if inside else -inf)
+        # clipped to the ROI in floats (an empty row ends with x0 > x1), then made integers
+        x0 = min(max(np.ceil(max(lo, xl)), xmin), xr)
+        x1 = max(min(np.floor(min(hi, xr)), xmax), xl)
+        xs0[k] = np.int64(x0) - roi_x0
+        xs1[k] = np.int64(x1) - roi_x0
+    for k in range(n):
+        x0 = xs0[k]
+        x1 = xs1[k]
+        if x0 > x1:
+            continue
+        row = buf[ylo - roi_y0 + k]
+        w0 = x0 >> 6
+        w1 = x1 >> 6
+        lo_mask = ~_LOW[x0 & 63]
+        hi_mask = _LOW[(x1 & 63) + 1]
+        if w0 == w1:
+            row[w0] |= lo_mask & hi_mask
+        else:
+            row[w0] |= lo_mask
+            for w in range(w0 + 1, w1):
+                row[w] = _FULL
+            row[w1] |= hi_mask
+    return first, last
+
+
+@nb.njit(cache=True)
+def _weigh_range(P, n0, n1, ia, ib, rA, rB, cams, rois, sils, near, nc, nm):  # type: ignore[no-untyped-def]
+    """Counts of particles n0..n1-1 in every view into nc, nm (V, N); one scratch buffer."""
+    V = cams.shape[0]
+    K = P.shape[1]
+    C = ia.shape[0]
+    buf = np.zeros((sils.shape[1], sils.shape[2]), np.uint64)
+    xs0 = np.empty(sils.shape[1], np.int64)
+    xs1 = np.empty(sils.shape[1], np.int64)
+    uv = np.empty((K, 2))
+    z = np.empty(K)
+    for n in range(n0, n1):
+        for v in range(V):
+            cam = cams[v]
+            R = cam[0:9].reshape((3, 3))
+            t = cam[9:12]
+            fx, fy, cx, cy = cam[12], cam[13], cam[14], cam[15]
+            d = cam[16:21]
+            f = 0.5 * (fx + fy)
+            for k in range(K):
+                uv[k, 0], uv[k, 1], z[k] = _project_one(
+                    P[n, k, 0], P[n, k, 1], P[n, k, 2], R, t, fx, fy, cx, cy, d
+                )
+            roi = rois[v]
+            first = roi[3]
+            last = -1
+            for c in range(C):
+                i = ia[c]
+                j = ib[c]
+                # an end nearer than the near plane (or NaN) hides the segment, as in _project_ends
+                if not (z[i] >= near and z[j] >= near):
+                    continue
+                ar = f * rA[c] / z[i]
+                br = f * rB[c] / z[j]
+                ax, ay, bx, by = uv[i, 0], uv[i, 1], uv[j, 0], uv[j, 1]
+                if not (
+                    np.isfinite(ax)
+                    and np.isfinite(ay)
+                    and np.isfinite(bx)
+                    and np.isfinite(by)
+                    and ar > 0
+                    and br > 0
+                ):
+                    continue
+                first, last = _draw_capsule(ax, ay, ar, bx, by, br, buf, roi, first, last, xs0, xs1)
+            sil = sils[v]
+            words = (roi[2] + 63) >> 6
+            common = 0
+            model = 0
+            for y in range(first, last + 1):
+                for w in range(words):
+                    m = buf[y, w]
+                    model += _ctpop(m)
+                    common += _ctpop(m & sil[y, w])
+                    buf[y, w] = 0  # the buffer is clean again for the next particle
+            nc[v, n] = common
+            nm[v, n] = model - common
+
+
+@nb.njit(cache=True)
+def _weigh_serial(P, ia, ib, rA, rB, cams, rois, sils, near):  # type: ignore[no-untyped-def]
+    N = P.shape[0]
+    nc = np.empty((cams.shape[0], N), np.int64)
+    nm = np.empty((cams.shape[0], N), np.int64)
+    _weigh_range(P, 0, N, ia, ib, rA, rB, cams, rois, sils, near, nc, nm)
+    return nc, nm
+
+
+@nb.njit(cache=True, parallel=True)
+def _weigh_parallel(P, ia, ib, rA, rB, cams, rois, sils, near, chunks):  # type: ignore[no-untyped-def]
+    N = P.shape[0]
+    nc = np.empty((cams.shape[0], N), np.int64)
+    nm = np.empty((cams.shape[0], N), np.int64)
+    size = (N + chunks - 1) // chunks
+    for c in nb.prange(chunks):
+        _weigh_range(
+            P, c * size, min(N, (c + 1) * size), ia, ib, rA, rB, cams, rois, sils, near, nc, nm
+        )
+    return nc, nm
+
+
 # ------------------------------------------------------------------ public API
 
 
@@ -390,6 +600,81 @@ def overlap_counts(
         w,
     )
     return nc, sil.area - nc, nm
+
+
+#: Batches of fewer particles than this are weighed on one thread (see the module's doc).
+PARALLEL_MIN = 2048
+
+
+@dataclass(frozen=True)
+class PackedViews:
+    """Every camera of a frame with its packed silhouette, as the fused kernel takes them.
+
+    ``cams`` (V, 21): R row-major, t, fx, fy, cx, cy, five distortion
+    coefficients; ``rois`` (V, 4): x0, y0, w, h; ``sils`` (V, H, words): the
+    silhouettes' bits, zero-padded to the largest ROI; ``areas`` (V,).
+    """
+
+    cams: NDArray[np.float64]
+    rois: NDArray[np.int64]
+    sils: NDArray[np.uint64]
+    areas: NDArray[np.int64]
+
+    @classmethod
+    def of(cls, views: list[tuple[Camera, PackedSilhouette]]) -> PackedViews:
+        if not views:
+            raise ValueError("need at least one camera view")
+        cams = np.array(
+            [
+                np.concatenate(
+                    [
+                        np.asarray(cam.R, np.float64).ravel(),
+                        np.asarray(cam.tvec, np.float64).ravel(),
+                        [cam.K[0, 0], cam.K[1, 1], cam.K[0, 2], cam.K[1, 2]],
+                        np.asarray(cam.dist5, np.float64).ravel(),
+                    ]
+                )
+                for cam, _ in views
+            ]
+        )
+        h = max(sil.bits.shape[0] for _, sil in views)
+        words = max(sil.bits.shape[1] for _, sil in views)
+        sils = np.zeros((len(views), h, words), np.uint64)
+        for v, (_, sil) in enumerate(views):
+            sils[v, : sil.bits.shape[0], : sil.bits.shape[1]] = sil.bits
+        rois = np.array([sil.roi for _, sil in views], np.int64)
+        areas = np.array([sil.area for _, sil in views], np.int64)
+        return cls(cams, rois, sils, areas)
+
+
+def weigh_counts(
+    views: PackedViews,
+    P: NDArray[np.float64],
+    ia: NDArray[np.intp],
+    ib: NDArray[np.intp],
+    rA: NDArray[np.float64],
+    rB: NDArray[np.float64],
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Nc and Nm (V, N) of segments given as points P (N, K, 3) and end indices (C,), per view.
+
+    The counts of `project_capsule_points` followed by `overlap_counts` in each
+    camera, in one compiled call; Ns is ``views.areas[:, None] - Nc``.
+    """
+    args = (
+        np.ascontiguousarray(P, dtype=np.float64),
+        np.asarray(ia, dtype=np.intp),
+        np.asarray(ib, dtype=np.intp),
+        np.asarray(rA, dtype=np.float64),
+        np.asarray(rB, dtype=np.float64),
+        views.cams,
+        views.rois,
+        views.sils,
+        NEAR_M,
+    )
+    threads = nb.get_num_threads()
+    if threads > 1 and P.shape[0] >= PARALLEL_MIN:
+        return _weigh_parallel(*args, threads)  # type: ignore[no-any-return]
+    return _weigh_serial(*args)  # type: ignore[no-any-return]
 
 
 @nb.njit(cache=True)
