@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from gaitwatch.tracker import Tracker, TrackerConfig, TrackResult
+from gaitwatch.tracker import Bout, Tracker, TrackerConfig, TrackResult
 from gaitwatch.tracker.camera import CalibrationError, Camera
 from gaitwatch.tracker.floor_level import MAX_LEVEL_DEG, TILT_WARN_DEG, Levelling
 from gaitwatch.tracker.joints import JOINTS
@@ -367,10 +367,7 @@ def build_result(
         for i, est in enumerate(result.estimates)
         if est is not None
     ]
-    episodes = [
-        {"start_frame": b.first, "end_frame": b.last, "gait": b.gait.parameters}
-        for b in result.bouts()
-    ]
+    episodes = [bout_json(b) for b in result.bouts()]
     lev = result.levelling
     return {
         "version": 1,
@@ -387,6 +384,21 @@ def build_result(
         },
         "frames": frames,
         "episodes": episodes,
+    }
+
+
+def bout_json(bout: Bout) -> dict[str, Any]:
+    """One walking bout of the analyze JSON: its frames, whether its gait could be measured
+    and why not, its parameters and why each null one is null."""
+    verdict = bout.gait.verdict
+    measurable = bool(verdict.get("measurable", True))
+    return {
+        "start_frame": bout.first,
+        "end_frame": bout.last,
+        "status": "measured" if measurable else "unmeasurable",
+        "reason": None if measurable else verdict.get("detail"),
+        "gait": bout.gait.parameters,
+        "null_reasons": dict(bout.gait.null_reasons),
     }
 
 

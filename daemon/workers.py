@@ -89,7 +89,7 @@ class EpisodeResult:
     camera: str
     start: float  # epoch seconds
     end: float
-    status: str  # measured | too_short | skipped | failed | interrupted
+    status: str  # measured | unmeasurable | too_short | skipped | failed | interrupted
     reason: str | None = None
     quality: float | None = None
     gait: dict[str, Any] = field(default_factory=dict)
@@ -148,7 +148,8 @@ def stride_row(stride: Mapping[str, Any]) -> dict[str, Any]:
 def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     """Track the episode with IPF and measure its gait (runs in a worker process).
 
-    Returns ``{"gait", "steps", "strides", "quality", "frames_tracked"}``.
+    Returns ``{"status", "reason", "gait", "steps", "strides", "quality", "frames_tracked"}``;
+    ``status`` is "measured", or "unmeasurable" with the ``reason`` in words.
     """
     from gaitwatch.daemon.offline import log_levelling, log_view_agreement
     from gaitwatch.tracker import Tracker
@@ -172,14 +173,14 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     points, weights = result.trajectories()
     overlaps = [est.overlap for est in result.estimates if est is not None]
     tracked = len(overlaps)
-    if tracked < 2:
-        raise RuntimeError(f"the tracker found the person in {tracked} of {T} frames")
     points, weights = uniform_time(points, weights, episode.times, episode.fps)
-    bouts = measure_bouts(points, weights, episode.fps)
+    bouts = measure_bouts(points, weights, episode.fps) if tracked >= 2 else []
     if not bouts:
-        raise RuntimeError(
-            f"no walking bout of {BOUT_MIN_S:g} s or more: the person was tracked in {tracked} "
-            f"of {T} frames"
+        return unmeasurable(
+            episode,
+            f"person lost: tracked in {tracked} of {T} frames, in no stretch of "
+            f"{BOUT_MIN_S:g} s or more",
+            tracked,
         )
     # one walk is one episode; should tracking gaps have cut it, its longest bout speaks for it
     analysis = max(bouts, key=lambda b: b.last - b.first).gait
@@ -200,11 +201,29 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
         "episode %s: %d frames (%.1f s) measured in %.1f s, %.2f x real time",
         episode.id, T, lasted, took, took / lasted if lasted > 0 else float("nan"),
     )  # fmt: skip
+    verdict = analysis.verdict
+    measurable = bool(verdict.get("measurable", True))
     return {
+        "status": "measured" if measurable else "unmeasurable",
+        "reason": None if measurable else f"gait not measurable: {verdict.get('detail')}",
         "gait": gait,
         "steps": [step_row(_row(s)) for s in analysis.steps],
         "strides": [stride_row(_row(s)) for s in analysis.strides],
         "quality": None,  # carried by gait["quality"]
+        "frames_tracked": tracked,
+    }
+
+
+def unmeasurable(episode: Episode, reason: str, tracked: int) -> dict[str, Any]:
+    """The payload of an episode whose gait could not be measured, and why."""
+    logger.info("episode %s: not measurable: %s", episode.id, reason)
+    return {
+        "status": "unmeasurable",
+        "reason": reason,
+        "gait": {"duration_s": episode.duration_s},
+        "steps": [],
+        "strides": [],
+        "quality": None,
         "frames_tracked": tracked,
     }
 
@@ -541,9 +560,10 @@ class WorkerPool:
         self.processed_media_s += episode.duration_s
         if kind == "ok":
             self.completed += 1
+            status = str(payload.get("status", "measured"))
             self._emit(
                 replace(
-                    result_for(episode, "measured", None),
+                    result_for(episode, status, payload.get("reason")),
                     gait=dict(payload.get("gait", {})),
                     steps=list(payload.get("steps", [])),
                     strides=list(payload.get("strides", [])),

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 HELP = "segment, track (IPF) and measure synchronised videos; write JSON and/or .trc"
 
@@ -92,4 +93,33 @@ def run(args: argparse.Namespace) -> int:
         "episodes": result["episodes"],
     }
     print(json.dumps(summary, indent=1, default=lambda v: None))
+    for line in explain(result):
+        print(line, file=sys.stderr)
     return 0
+
+
+def explain(result: dict[str, Any]) -> list[str]:
+    """In words, for the person reading the terminal: which walks were measured, and why a
+    walk or a parameter was not."""
+    from gaitwatch.tracker.gait.reasons import DETAILS
+
+    episodes = result["episodes"]
+    if not episodes:
+        return [
+            f"no walk measured: the person was tracked in {len(result['frames'])} of "
+            f"{result['frames_read']} frames, in no stretch of 1 s or more"
+        ]
+    lines = []
+    for ep in episodes:
+        where = f"frames {ep['start_frame']}-{ep['end_frame']}"
+        if ep.get("status") == "unmeasurable":
+            lines.append(f"{where}: gait not measurable: {ep.get('reason')}")
+            continue
+        nulls = ep.get("null_reasons") or {}
+        lines.append(f"{where}: measured" + (f"; {len(nulls)} value(s) null:" if nulls else ""))
+        by_reason: dict[str, list[str]] = {}
+        for key, code in nulls.items():
+            by_reason.setdefault(code, []).append(key)
+        for code, keys in by_reason.items():
+            lines.append(f"  {', '.join(keys)}: {DETAILS.get(code, code)}")
+    return lines
