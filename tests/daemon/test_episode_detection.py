@@ -145,8 +145,9 @@ def test_real_video_walker_is_one_episode() -> None:
         eps += det.update(i / 30.0, [mask], [ext.last])
         i += 1
     eps += det.flush("ended")
+    # one episode in all: no fragment for the jumper, the flip or the flare
     walks = [e for e in eps if e.duration_s >= cfg.min_duration_s]
-    assert len(walks) == 1, [(e.start * 30, e.end * 30) for e in eps]
+    assert len(walks) == len(eps) == 1, [(e.start * 30, e.end * 30) for e in eps]
     start, end = walks[0].start * 30, walks[0].end * 30
     assert 10 <= start <= 60 and 140 <= end <= 200, (start, end)
 
