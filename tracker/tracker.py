@@ -159,12 +159,13 @@ class Tracker:
     ) -> TrackResult:
         """Track the episode that ``frames()`` replays; see the module's doc for the passes."""
         config = self.config
-        seconds: dict[str, float] = {}
+        # time spent producing the frames (decoding, segmenting), per pass
+        seconds: dict[str, float] = {"frames.levelling": 0.0, "frames.tracking": 0.0}
         t0 = time.perf_counter()
         levelling = level_cameras(
             cameras, _counted(frames(), "levelling", progress, seconds), height_m, config
         )
-        seconds["floor_level"] = time.perf_counter() - t0 - seconds.get("frames.levelling", 0.0)
+        seconds["floor_level"] = time.perf_counter() - t0 - seconds["frames.levelling"]
         tracker = SequenceTracker(
             levelling.cameras,
             height_m,
@@ -180,7 +181,7 @@ class Tracker:
 
         t0 = time.perf_counter()
         estimates = list(track_frames(tracker, observed()))
-        seconds["tracking"] = time.perf_counter() - t0 - seconds.get("frames.tracking", 0.0)
+        seconds["tracking"] = time.perf_counter() - t0 - seconds["frames.tracking"]
         for name, s in tracker.stage_seconds.items():
             seconds[f"stage.{name}"] = s
         return TrackResult(
@@ -203,7 +204,6 @@ def _counted(
     """The frames, with ``progress`` called after each and the time spent producing them
     (decoding, segmenting) added to ``seconds["frames.<name>"]``."""
     key = f"frames.{name}"
-    seconds.setdefault(key, 0.0)
     source = iter(frames)
     done = 0
     while True:
