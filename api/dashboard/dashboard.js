@@ -34,13 +34,12 @@
 
   /* An ISO time with offset, shown as the person's own local time (the API gives it in
      their zone), whatever zone this browser is in. */
-  function localTime(iso, withDate = true) {
+  function localTime(iso) {
     const [d, t] = iso.split("T");
     const [y, mo, da] = d.split("-").map(Number);
-    const [h, mi] = t.split(":").map(Number);
-    const opts = { hour: "2-digit", minute: "2-digit", timeZone: "UTC" };
-    if (withDate) Object.assign(opts, { weekday: "short", day: "numeric", month: "short" });
-    return new Date(Date.UTC(y, mo - 1, da, h, mi)).toLocaleString(undefined, opts);
+    const date = new Date(Date.UTC(y, mo - 1, da)).toLocaleDateString(undefined,
+      { weekday: "short", day: "numeric", month: "short", timeZone: "UTC" });
+    return `${date} ${t.slice(0, 5)}`; // 24-hour clock: short, and never ambiguous
   }
 
   function fmt(value, digits) {
@@ -225,8 +224,9 @@
       const when = localTime(e.start);
       const status = text("td", STATUS_WORDS[e.status] || e.status);
       if (e.reason) status.append(text("div", e.reason, "note"));
-      tr.append(text("td", when), text("td", e.camera), status,
-                text("td", fmt(e.gait.speed_mps, 2), "num"), text("td", fmt(e.quality, 2), "num"));
+      tr.append(text("td", when, "when"), text("td", e.camera, "cam"), status,
+                text("td", fmt(e.gait.speed_mps, 2), "num"),
+                text("td", fmt(e.quality, 2), "num qual"));
       body.append(tr);
     }
     if (!page.items.length) {

@@ -147,7 +147,8 @@ def test_the_page_holds_no_data_without_the_token(month: tuple[ApiServer, object
     assert page.locator("#login").is_visible() and page.locator("#main").is_hidden()
     assert api_answers == []  # nothing asked for without a token
     _sign_in(page, server.url + "/", "not-the-token-0123456789")
-    page.wait_for_function("document.querySelector('#login-error').textContent.length > 0")
+    # a selector wait: the page's CSP (no eval) refuses Playwright's wait_for_function
+    page.locator("#login-error", has_text="refused").wait_for()
     assert "refused" in page.locator("#login-error").inner_text()
     assert page.locator("#main").is_hidden() and page.locator("svg.trend").count() == 0
     assert api_answers and set(api_answers) == {401}
