@@ -50,7 +50,8 @@ logger = logging.getLogger(__name__)
 
 PREFIX = "gaitwatch_"
 CAMERA_STATES = ("starting", "running", "reconnecting", "ended", "error")
-STATUSES = ("measured", "too_short", "skipped", "failed", "interrupted")
+# what became of an episode; "processing" (a row while it waits for a worker) is not counted
+STATUSES = ("measured", "unmeasurable", "too_short", "skipped", "failed", "interrupted")
 
 
 def _num(mapping: Mapping[str, Any], key: str) -> float:

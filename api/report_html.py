@@ -59,13 +59,20 @@ def _fmt(value: Any, digits: int) -> str:
     return "–" if value is None else f"{value:.{digits}f}"
 
 
+#: The statuses of walks that were not measured, in the report's words.
+OTHER_STATUS_WORDS = {
+    "unmeasurable": "not measurable",
+    "too_short": "too short",
+    "skipped": "skipped",
+    "failed": "failed",
+    "interrupted": "interrupted",
+    "processing": "being measured",
+}
+
+
 def _walks(report: NightlyReport) -> str:
     ep = report.episodes
-    others = [
-        f"{ep[s]} {s.replace('_', ' ')}"
-        for s in ("too_short", "skipped", "failed", "interrupted")
-        if ep.get(s)
-    ]
+    others = [f"{ep[s]} {words}" for s, words in OTHER_STATUS_WORDS.items() if ep.get(s)]
     text = f"{ep.get('measured', 0)} walks measured of {ep.get('total', 0)}"
     text += f" ({', '.join(others)})" if others else ""
     if ep.get("walking_s") is not None:

@@ -299,6 +299,8 @@ class Daemon:
                     )
                 )
                 continue
+            # its row now, processing: should the daemon be killed, it is found interrupted
+            self.writer.queued(result_for(ep, "processing", None))
             self.pool.submit(ep)
 
     def _on_result(self, result: EpisodeResult) -> None:

@@ -8,6 +8,11 @@ the held results are mirrored into the journal beside the database
 (`gaitwatch.daemon.journal`), and the log names each episode held. At stop, what is still
 held stays in the journal for the next start; where even that fails, each episode is
 logged as lost, and `lost` tells the daemon to exit non-zero.
+
+An episode gets its row when it is queued for a worker: `ResultWriter.queued` stores it
+``processing``, and its result later updates that row. At start-up, before anything else
+is written, rows a previous run left ``processing`` (it was killed) become ``interrupted``,
+so a walk in progress is never absent.
 """
 
 from __future__ import annotations
@@ -34,6 +39,50 @@ RETRY_MAX_S = 30.0
 # bounds the memory (a result is a few kB of numbers).
 MAX_HELD = 2000
 FILE_CHECK_S = 2.0  # how often an idle writer looks whether the database file is still there
+PROCESSING = "processing"
+QUEUED_REASON = "queued for measurement"
+INTERRUPTED_REASON = "the daemon stopped before it was measured"
+
+# Which episode a result belongs to: the daemon's episode numbers start again at each run,
+# so its camera and start time go with it (a journal may hold results of the run before).
+Key = tuple[int, str, float]
+
+
+def key_of(result: EpisodeResult) -> Key:
+    return (result.episode_id, result.camera, result.start)
+
+
+def queued_result(result: EpisodeResult) -> EpisodeResult:
+    """The ``processing`` marker of an episode handed to the workers (its row until done)."""
+    return EpisodeResult(
+        episode_id=result.episode_id,
+        camera=result.camera,
+        start=result.start,
+        end=result.end,
+        status=PROCESSING,
+        reason=QUEUED_REASON,
+        gait={"duration_s": result.gait.get("duration_s")},
+    )
+
+
+def settle_held(held: list[EpisodeResult]) -> list[EpisodeResult]:
+    """Results a previous run left in the journal, with each ``processing`` marker whose
+    result never came made ``interrupted`` (that run stopped before measuring it)."""
+    finished = {key_of(r) for r in held if r.status != PROCESSING}
+    out = []
+    for r in held:
+        if r.status == PROCESSING and key_of(r) not in finished:
+            r = EpisodeResult(
+                episode_id=r.episode_id,
+                camera=r.camera,
+                start=r.start,
+                end=r.end,
+                status="interrupted",
+                reason=INTERRUPTED_REASON,
+                gait=dict(r.gait),
+            )
+        out.append(r)
+    return out
 
 
 def episode_create(result: EpisodeResult) -> Any:
@@ -107,7 +156,9 @@ class ResultWriter(threading.Thread):
         self.database = database
         self.journal_file = journal_file
         self._queue: queue.Queue[Any] = queue.Queue()
-        self._held: deque[EpisodeResult] = deque(held or [])
+        self._held: deque[EpisodeResult] = deque(settle_held(list(held or [])))
+        self._rows: dict[Key, int] = {}  # row ids of the episodes stored processing
+        self._interrupt_left = True  # rows a killed run left processing: done before writing
         self._announced: set[int] = set()
         self._retry_first_s = retry_first_s
         self._retry_max_s = retry_max_s
@@ -128,6 +179,11 @@ class ResultWriter(threading.Thread):
 
     def put(self, result: EpisodeResult) -> None:
         self._queue.put(result)
+
+    def queued(self, result: EpisodeResult) -> None:
+        """Give an episode queued for a worker its row now (``processing``); the result
+        that `put` brings later replaces it."""
+        self._queue.put(queued_result(result))
 
     def call(self, job: Callable[[Any], Any]) -> None:
         """Run ``job(session)`` in the writer thread, inside one write session."""
@@ -162,6 +218,7 @@ class ResultWriter(threading.Thread):
     # -- the thread --------------------------------------------------------------------------
 
     def run(self) -> None:
+        self._idle_check()  # the rows a killed run left processing, before any new one
         while True:
             wait = max(self._next_try - time.monotonic(), 0.0) if self._held else FILE_CHECK_S
             try:
@@ -190,6 +247,13 @@ class ResultWriter(threading.Thread):
                 MAX_HELD,
                 self.failing,
             )
+        if result.status != PROCESSING and self._held:
+            # its marker not stored yet (the database refuses writes): the result replaces it
+            key = key_of(result)
+            for i, waiting in enumerate(self._held):
+                if waiting.status == PROCESSING and key_of(waiting) == key:
+                    del self._held[i]
+                    break
         self._held.append(result)
         if self.failing is not None:
             self._announce()
@@ -291,6 +355,7 @@ class ResultWriter(threading.Thread):
     def _idle_check(self) -> None:
         try:
             self._check_file()
+            self._interrupt_left_rows()
         except Exception as exc:
             self._failed(exc)
             return
@@ -315,30 +380,55 @@ class ResultWriter(threading.Thread):
             self.database.reopen()  # raises, and the write is retried, when that fails too
             self.notices.append(notice)
 
+    def _interrupt_left_rows(self) -> None:
+        if not self._interrupt_left:
+            return
+        from gaitwatch.storage.repository import interrupt_processing
+
+        with self.database.session(write=True) as session:
+            count = interrupt_processing(session=session, reason=INTERRUPTED_REASON)
+        self._interrupt_left = False
+        if count:
+            logger.warning(
+                "%d episode(s) a previous run left being measured are now interrupted (%s)",
+                count,
+                INTERRUPTED_REASON,
+            )
+
     def _store(self, result: EpisodeResult) -> None:
         self._check_file()
+        self._interrupt_left_rows()
         try:
             create = episode_create(result)
         except ValueError as exc:
             # a result storage refuses is still an episode: keep when it happened, and why
             logger.error("%s: result refused by storage: %s", describe(result), exc)
             create = episode_create(_failed_copy(result, str(exc)))
+        key = key_of(result)
+        row = self._rows.get(key)
         try:
-            row_id = self._record(create)
+            row_id = self._record(create, row)
         except Exception as exc:
             if _retryable(exc):
                 raise
             logger.exception("%s: the database refused the row", describe(result))
             create = episode_create(_failed_copy(result, str(exc)))
-            row_id = self._record(create)
+            row_id = self._record(create, row)
+        if create.status == PROCESSING:
+            self._rows[key] = row_id
+            logger.debug("episode %d queued as #%d", result.episode_id, row_id)
+            return
+        self._rows.pop(key, None)
+        # counted once, with what became of it (the processing row is the same episode)
         self.written[create.status] = self.written.get(create.status, 0) + 1
         self.last_ids.append(row_id)
         del self.last_ids[:-100]
         logger.info("episode %d stored as #%d (%s)", result.episode_id, row_id, create.status)
 
-    def _record(self, create: Any) -> int:
-        from gaitwatch.storage.repository import record_episode
+    def _record(self, create: Any, row: int | None) -> int:
+        from gaitwatch.storage.repository import record_episode, update_episode
 
         with self.database.session(write=True) as session:
-            row_id: int = record_episode(session=session, episode=create)
-        return row_id
+            if row is None:
+                return int(record_episode(session=session, episode=create))
+            return int(update_episode(session=session, episode_id=row, episode=create))

@@ -284,15 +284,43 @@ def head_revision() -> str:
 
 def upgrade(database: Database, revision: str = "head") -> None:
     """Migrate the database to ``revision`` (default: the newest), in one transaction."""
+    before = database.revision()
+    if revision == "head" and before == head_revision():
+        return  # nothing to do: do not wait for the write lock a running writer may hold
+    _migrate(database, "upgrade", revision)
+
+
+def downgrade(database: Database, revision: str) -> None:
+    """Take the database back to the older ``revision``, in one transaction (for tests and
+    for an operator going back to an older gaitwatch)."""
+    _migrate(database, "downgrade", revision)
+
+
+def _migrate(database: Database, direction: str, revision: str) -> None:
     from alembic import command
 
     config = alembic_config()
     before = database.revision()
-    if revision == "head" and before == head_revision():
-        return  # nothing to do: do not wait for the write lock a running writer may hold
-    with database._write_engine.begin() as conn:
-        config.attributes["connection"] = conn
-        command.upgrade(config, revision)
+    with database._write_engine.connect() as conn:
+        # A migration that rebuilds a table (SQLite's way to change a constraint) drops the
+        # old one, and with foreign keys on that cascades to the rows referring to it. The
+        # pragma is a no-op inside a transaction, so it is set on the raw connection first.
+        raw = conn.connection.dbapi_connection
+        assert raw is not None
+        raw.execute("PRAGMA foreign_keys=OFF")
+        try:
+            with conn.begin():
+                config.attributes["connection"] = conn
+                getattr(command, direction)(config, revision)
+                broken = conn.exec_driver_sql("PRAGMA foreign_key_check").fetchall()
+                if broken:
+                    raise RuntimeError(
+                        f"migrating {database.path} to {revision} left {len(broken)} row(s) "
+                        f"whose reference is gone (first: {tuple(broken[0])}); nothing was "
+                        "changed: report this with the database's revision"
+                    )
+        finally:
+            raw.execute("PRAGMA foreign_keys=ON")
     after = database.revision()
     if before != after:
         logger.info("database %s migrated from %s to %s", database.path, before, after)

@@ -40,8 +40,18 @@ MAIN_PARAMETERS: tuple[str, ...] = (
     "quality",
 )
 
-#: What became of a walking episode.
-EPISODE_STATUSES: tuple[str, ...] = ("measured", "too_short", "skipped", "failed", "interrupted")
+#: What became of a walking episode: ``measured``; ``unmeasurable`` (tracked, but its gait
+#: could not be measured: the reason says why); ``too_short``, ``skipped``, ``failed``,
+#: ``interrupted`` (never measured); ``processing`` (queued for a worker, not done yet).
+EPISODE_STATUSES: tuple[str, ...] = (
+    "measured",
+    "unmeasurable",
+    "too_short",
+    "skipped",
+    "failed",
+    "interrupted",
+    "processing",
+)
 
 STRICT = {"sqlite_strict": True}
 NAME_MAX = 64

@@ -223,7 +223,7 @@ def _flags(
         flags.append(
             Flag(code="no_walks", severity="info", message="no walk was measured on this day")
         )
-    unmeasured = today.by_status.get("failed", 0) + today.by_status.get("interrupted", 0)
+    unmeasured = sum(today.by_status.get(s, 0) for s in ("unmeasurable", "failed", "interrupted"))
     if unmeasured >= 3 and unmeasured * 2 >= today.episodes:
         flags.append(
             Flag(

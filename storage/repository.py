@@ -5,6 +5,11 @@ Writers (the daemon, one process):
 - ``record_episode(*, session, episode: EpisodeCreate) -> int`` — the episode, its steps
   and its strides in ONE transaction, committed before it returns (a crash leaves all of
   it or none).
+- ``update_episode(*, session, episode_id, episode) -> int`` — what became of an episode
+  first stored ``processing``: its status, reason, gait, steps and strides replaced in one
+  transaction.
+- ``interrupt_processing(*, session, reason) -> int`` — at start-up, the episodes a
+  stopped daemon left ``processing`` become ``interrupted``.
 - ``save_daily_summary(...)``, ``save_nightly_report(...)`` — upserts (used by
   `gaitwatch.storage.reports`).
 
@@ -23,7 +28,7 @@ from collections.abc import Sequence
 from datetime import UTC, date, datetime
 from typing import Any
 
-from sqlalchemy import and_, func, or_, select
+from sqlalchemy import and_, func, or_, select, update
 from sqlalchemy.dialects.sqlite import insert
 from sqlalchemy.orm import Session, selectinload
 
@@ -85,6 +90,51 @@ def record_episode(*, session: Session, episode: EpisodeCreate) -> int:
     return episode_id
 
 
+def update_episode(*, session: Session, episode_id: int, episode: EpisodeCreate) -> int:
+    """Replace what is known of episode ``episode_id`` (stored ``processing`` when it was
+    queued) by ``episode``: status, reason, end, gait, steps and strides; return its id.
+
+    Commits, one transaction. When the row is gone (a database file replaced meanwhile),
+    the episode is recorded as a new row and that id is returned.
+    """
+    try:
+        _camera_id(session=session, name=episode.camera)  # takes the write lock first
+        row = session.get(Episode, episode_id, options=[selectinload(Episode.step_rows)])
+        if row is None or row.camera.name != episode.camera or row.start_utc != episode.start:
+            session.rollback()
+            logger.warning("episode row %d is not there any more: recorded anew", episode_id)
+            return record_episode(session=session, episode=episode)
+        row.end_utc = episode.end
+        row.status = episode.status
+        row.reason = episode.reason
+        for key in GAIT_KEYS:
+            setattr(row, key, episode.gait.get(key))
+        row.step_rows = [Step(**step) for step in episode.steps]
+        row.stride_rows = [Stride(**stride) for stride in episode.strides]
+        session.flush()
+        session.commit()
+    except BaseException:
+        session.rollback()
+        raise
+    logger.debug("episode %d updated (%s, %s)", episode_id, episode.camera, episode.status)
+    return episode_id
+
+
+def interrupt_processing(*, session: Session, reason: str) -> int:
+    """Mark every ``processing`` episode ``interrupted`` with ``reason``; return how many.
+
+    Does not commit. Called once at start-up, before anything is queued: a row still
+    ``processing`` then belongs to a daemon that stopped before measuring it.
+    """
+    result = session.execute(
+        update(Episode)
+        .where(Episode.status == "processing")
+        .values(status="interrupted", reason=reason)
+        .execution_options(synchronize_session=False)
+    )
+    return int(result.rowcount or 0)  # type: ignore[attr-defined]
+
+
 def get_episode(*, session: Session, episode_id: int) -> Episode | None:
     """One episode with its camera, steps and strides loaded, or None."""
     return session.execute(
@@ -105,13 +155,16 @@ def list_episodes(
     until: datetime | None = None,
     limit: int = 50,
     after: tuple[datetime, int] | None = None,
+    statuses: Sequence[str] | None = None,
 ) -> list[Episode]:
     """Episodes starting in ``[since, until)``, newest first, at most ``limit``.
 
     ``after`` is the ``(start, id)`` of the last episode of the previous page (keyset
-    pagination: stable while new episodes arrive).
+    pagination: stable while new episodes arrive); ``statuses``: only episodes of these.
     """
     query = select(Episode).options(selectinload(Episode.camera))
+    if statuses is not None:
+        query = query.where(Episode.status.in_(list(statuses)))
     if since is not None:
         query = query.where(Episode.start_utc >= since)
     if until is not None:

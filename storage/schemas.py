@@ -8,7 +8,8 @@
         camera="hallway",
         start=datetime(2026, 12, 1, 9, 30, tzinfo=UTC),   # aware datetimes only
         end=datetime(2026, 12, 1, 9, 30, 12, tzinfo=UTC),
-        status="measured",          # measured | too_short | skipped | failed | interrupted
+        status="measured",          # measured | unmeasurable | too_short | skipped | failed
+                                    # | interrupted | processing (storage.models)
         reason=None,                # required for every status but "measured"
         quality=0.83,               # 0..1, or None; may also come as gait["quality"]
         gait={"speed_mps": 1.1, "cadence_spm": 104.0, ...},    # INTERFACES.md section 5 keys
@@ -45,7 +46,9 @@ from gaitwatch.storage.models import (
     STRIDE_FIELDS,
 )
 
-EpisodeStatus = Literal["measured", "too_short", "skipped", "failed", "interrupted"]
+EpisodeStatus = Literal[
+    "measured", "unmeasurable", "too_short", "skipped", "failed", "interrupted", "processing"
+]
 assert set(EPISODE_STATUSES) == set(EpisodeStatus.__args__)  # type: ignore[attr-defined]
 
 

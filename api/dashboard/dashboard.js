@@ -6,8 +6,9 @@
   const KEY = "gaitwatch-token";
   const $ = (id) => document.getElementById(id);
   const STATUS_WORDS = {
-    measured: "measured", too_short: "too short to measure", skipped: "skipped",
-    failed: "could not be measured", interrupted: "interrupted",
+    measured: "measured", unmeasurable: "not measurable", too_short: "too short to measure",
+    skipped: "skipped", failed: "could not be measured", interrupted: "interrupted",
+    processing: "being measured",
   };
   const LEVEL_WORDS = {
     good: "Balance looks good",

@@ -15,6 +15,7 @@ from gaitwatch.api.deps import SessionDep, SettingsDep, known_query_only
 from gaitwatch.api.schemas import EpisodeDetail, EpisodeOut, EpisodePage, StepOut, StrideOut
 from gaitwatch.storage import repository
 from gaitwatch.storage.models import STEP_FIELDS, STRIDE_FIELDS, Episode
+from gaitwatch.storage.schemas import EpisodeStatus
 from gaitwatch.storage.types import format_utc, parse_utc
 
 router = APIRouter(prefix="/episodes", tags=["episodes"], dependencies=[Depends(known_query_only)])
@@ -98,6 +99,14 @@ def list_episodes(
     cursor: Annotated[
         str | None, Query(max_length=200, description="next_cursor of the previous page")
     ] = None,
+    status_: Annotated[
+        list[EpisodeStatus] | None,
+        Query(
+            alias="status",
+            description="only episodes of this status (repeat for several), e.g. "
+            "status=unmeasurable for the walks whose gait could not be measured",
+        ),
+    ] = None,
 ) -> dict[str, Any]:
     if since is not None and until is not None and until < since:
         raise HTTPException(
@@ -114,7 +123,7 @@ def list_episodes(
                 detail="cursor is not valid: pass the next_cursor of a previous page unchanged",
             ) from None
     rows = repository.list_episodes(
-        session=session, since=since, until=until, limit=limit + 1, after=after
+        session=session, since=since, until=until, limit=limit + 1, after=after, statuses=status_
     )
     page, more = rows[:limit], len(rows) > limit
     return {

@@ -120,7 +120,7 @@ def format_report(report: NightlyReport, *, computed_now: bool = False) -> str:
     ep = report.episodes
     others = [
         f"{ep[s]} {s.replace('_', ' ')}"
-        for s in ("too_short", "skipped", "failed", "interrupted")
+        for s in ("unmeasurable", "too_short", "skipped", "failed", "interrupted")
         if ep.get(s)
     ]
     walk = f"Walks: {ep.get('measured', 0)} measured of {ep.get('total', 0)}"

@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 import base64
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
 
 import httpx
 import pytest
 from api_helpers import TZ, Seeded
 
+from gaitwatch.api.app import create_app
+from gaitwatch.api.server import ApiServer
+from gaitwatch.storage import repository
+from gaitwatch.storage.db import open_database
 from gaitwatch.storage.models import GAIT_KEYS
+from gaitwatch.storage.schemas import EpisodeCreate
 
 
 def test_cursor_pages_cover_every_episode_once_newest_first(
@@ -134,3 +140,50 @@ def test_unknown_and_bad_episode_ids(client: httpx.Client) -> None:
         response = client.get(f"/api/v1/episodes/{bad}")
         assert response.status_code == 422, bad
         assert "path parameter 'episode_id'" in response.json()["detail"]
+
+
+def test_status_filter_selects_episodes_of_the_statuses_asked(
+    client: httpx.Client, seeded: Seeded
+) -> None:
+    failed = client.get("/api/v1/episodes", params={"status": "failed"}).json()
+    assert [i["id"] for i in failed["items"]] == [seeded.failed_id]
+    both = client.get(
+        "/api/v1/episodes", params=[("status", "failed"), ("status", "measured"), ("limit", 500)]
+    ).json()
+    assert sorted(i["id"] for i in both["items"]) == sorted([*seeded.ids, seeded.failed_id])
+    none = client.get("/api/v1/episodes", params={"status": "unmeasurable"}).json()
+    assert none == {"items": [], "next_cursor": None}
+    bad = client.get("/api/v1/episodes", params={"status": "lost"})
+    assert bad.status_code == 422 and "unmeasurable" in bad.text  # the accepted ones named
+
+
+def test_an_unmeasurable_walk_is_served_with_its_reason(tmp_path: Path) -> None:
+    database = open_database(tmp_path / "g.db")
+    start = datetime(2026, 12, 1, 9, 30, tzinfo=UTC)
+    with database.session(write=True) as session:
+        row = repository.record_episode(
+            session=session,
+            episode=EpisodeCreate(
+                camera="hallway", start=start, end=start + timedelta(seconds=7),
+                status="unmeasurable", reason="person lost: tracked in 12 of 140 frames",
+                gait={"duration_s": 7.0, "quality": 0.2},
+            ),
+        )  # fmt: skip
+    api = ApiServer(
+        create_app(database=database, token="t" * 32, health=dict, tz=TZ), "127.0.0.1", 0
+    )
+    api.start()
+    try:
+        headers = {"Authorization": "Bearer " + "t" * 32}
+        item = httpx.get(f"{api.url}/api/v1/episodes/{row}", headers=headers).json()
+        listed = httpx.get(
+            f"{api.url}/api/v1/episodes", params={"status": "unmeasurable"}, headers=headers
+        ).json()["items"]
+    finally:
+        api.stop()
+        database.close()
+    assert item["status"] == "unmeasurable"
+    assert item["reason"] == "person lost: tracked in 12 of 140 frames"
+    assert item["gait"]["duration_s"] == 7.0 and item["quality"] == 0.2
+    assert item["gait"]["cadence_spm"] is None
+    assert [i["id"] for i in listed] == [row]

@@ -188,3 +188,115 @@ def test_a_folder_as_database_path_is_refused_untouched(tmp_path: Path) -> None:
         open_database(folder)
     assert folder.stat().st_mode & 0o777 == 0o755
     assert os.listdir(folder) == []
+
+
+def _episodes(db: Database) -> list[tuple[int, str, str | None, float | None]]:
+    with db.session() as s:
+        rows = s.execute(
+            select(Episode.id, Episode.status, Episode.reason, Episode.duration_s).order_by(
+                Episode.id
+            )
+        )
+        return [tuple(r) for r in rows]  # type: ignore[misc]
+
+
+def test_unmeasurable_is_stored_with_its_reason_and_what_was_measured(tmp_path: Path) -> None:
+    db = open_database(tmp_path / "g.db")
+    w = _writer(db)
+    w.put(
+        EpisodeResult(
+            episode_id=1,
+            camera="hallway",
+            start=T0,
+            end=T0 + 6.5,
+            status="unmeasurable",
+            reason="no alternating steps: the heel strikes found were all of one foot",
+            gait={"duration_s": 6.5, "quality": 0.31, "steps": 0, "speed_mps": 0.9},
+        )
+    )
+    assert _wait(lambda: w.pending() == 0)
+    w.stop()
+    with db.session() as s:
+        row = s.execute(select(Episode)).scalar_one()
+        assert (row.status, row.reason) == (
+            "unmeasurable",
+            "no alternating steps: the heel strikes found were all of one foot",
+        )
+        assert (row.duration_s, row.quality, row.steps, row.speed_mps) == (6.5, 0.31, 0, 0.9)
+        assert row.cadence_spm is None
+    assert w.status()["written_by_status"] == {"unmeasurable": 1}
+    db.close()
+
+
+def test_a_queued_episode_has_its_row_at_once_and_the_result_updates_it(tmp_path: Path) -> None:
+    db = open_database(tmp_path / "g.db")
+    w = _writer(db)
+    r = _result(1)
+    r.gait["duration_s"] = 8.0
+    r.steps = [{"seq": 0, "side": "L", "heel_strike_s": 0.4}, {"seq": 1, "side": "R"}]
+    w.queued(r)
+    assert _wait(lambda: w.pending() == 0)
+    assert _episodes(db) == [(1, "processing", "queued for measurement", 8.0)]
+    w.put(r)
+    assert _wait(lambda: w.pending() == 0)
+    w.stop()
+    assert _episodes(db) == [(1, "measured", None, 8.0)]  # the same row, not a second one
+    assert _rows(db) == pytest.approx([1.11])
+    with db.session() as s:
+        (row,) = s.execute(select(Episode)).scalars()
+        assert [step.side for step in row.step_rows] == ["L", "R"]
+    assert w.status()["written_by_status"] == {"measured": 1}  # one episode, counted once
+    db.close()
+
+
+def test_rows_a_killed_run_left_processing_are_interrupted_at_the_next_start(
+    tmp_path: Path,
+) -> None:
+    db = open_database(tmp_path / "g.db")
+    w = _writer(db)
+    w.queued(_result(1))
+    w.queued(_result(2))
+    w.put(_result(2))
+    assert _wait(lambda: w.pending() == 0)
+    w.stop()  # episode 1's result never comes: the daemon was killed while measuring it
+    assert [r[1] for r in _episodes(db)] == ["processing", "measured"]
+    # its journal held a marker too, whose row never reached the database
+    marker = journal.journal_path(db.path)
+    from gaitwatch.daemon.writer import queued_result
+
+    journal.save(marker, [queued_result(_result(3))])
+    w = _writer(db, held=journal.load(marker))
+    w.queued(_result(4))  # this run's own walk stays processing until measured
+    assert _wait(lambda: w.pending() == 0)
+    w.stop()
+    reason = "the daemon stopped before it was measured"
+    assert [r[1:3] for r in _episodes(db)] == [
+        ("interrupted", reason),
+        ("measured", None),
+        ("interrupted", reason),
+        ("processing", "queued for measurement"),
+    ]
+    assert not marker.exists()
+    db.close()
+
+
+def test_a_held_marker_is_replaced_by_its_result_while_writes_fail(tmp_path: Path) -> None:
+    db = open_database(tmp_path / "g.db")
+    w = _writer(db)
+    w.put(_result(0))
+    assert _wait(lambda: w.pending() == 0)
+    files = [p for p in tmp_path.iterdir() if p.name.startswith("g.db")]
+    _chattr("+i", *files)
+    try:
+        w.queued(_result(1))
+        assert _wait(lambda: w.held() == 1 and w.failing is not None)
+        w.put(_result(1))
+        assert _wait(lambda: w.pending() == 1)  # one held result, not the marker and it
+        kept = journal.load(journal.journal_path(db.path))
+        assert [(r.episode_id, r.status) for r in kept] == [(1, "measured")]
+    finally:
+        _chattr("-i", *files)
+    assert _wait(lambda: w.pending() == 0 and w.failing is None)
+    w.stop()
+    assert [r[1] for r in _episodes(db)] == ["measured", "measured"]
+    db.close()

@@ -14,7 +14,7 @@ from episode_factory import make_episode
 from sqlalchemy import text
 
 from gaitwatch.storage import repository
-from gaitwatch.storage.db import Database, head_revision, open_database, upgrade
+from gaitwatch.storage.db import Database, downgrade, head_revision, open_database, upgrade
 from gaitwatch.storage.models import Base
 from gaitwatch.storage.reports import compute_nightly_report
 
@@ -49,10 +49,10 @@ def test_connection_pragmas(db: Database) -> None:
 
 
 def test_open_migrates_to_head_and_is_idempotent(db: Database, db_path: Path) -> None:
-    assert head_revision() == "0003"
-    assert db.revision() == "0003"
+    assert head_revision() == "0004"
+    assert db.revision() == "0004"
     again = open_database(db_path)
-    assert again.revision() == "0003"
+    assert again.revision() == "0004"
     again.close()
 
 
@@ -158,3 +158,49 @@ def test_foreign_keys_are_enforced(db: Database) -> None:
     with pytest.raises(IntegrityError, match="FOREIGN KEY"):
         with db.session(write=True) as session:
             session.execute(text("INSERT INTO steps (episode_id, seq) VALUES (999, 0)"))
+
+
+def test_migration_0004_keeps_every_row_and_admits_the_new_statuses(db_path: Path) -> None:
+    old = Database(db_path)
+    upgrade(old, "0003")
+    rng = np.random.default_rng(4)
+    with old.session(write=True) as session:
+        kept = repository.record_episode(
+            session=session, episode=make_episode(rng, datetime(2026, 11, 30, 9, tzinfo=UTC))
+        )
+    with old.session() as session:
+        before = repository.count_rows(session=session)
+    assert before["steps"] == 8 and before["strides"] > 0
+    with pytest.raises(Exception, match="CHECK constraint failed"):
+        with old.session(write=True) as session:
+            session.execute(text("UPDATE episodes SET status = 'unmeasurable'"))
+    old.close()
+
+    db = open_database(db_path)
+    assert db.revision() == "0004"
+    with db.session() as session:
+        # the table was rebuilt: its steps and strides must not have cascaded away with it
+        assert repository.count_rows(session=session) == before
+    for status in ("unmeasurable", "processing"):
+        with db.session(write=True) as session:
+            session.execute(text(f"UPDATE episodes SET status = '{status}', reason = 'x'"))
+    with pytest.raises(Exception, match="CHECK constraint failed"):
+        with db.session(write=True) as session:
+            session.execute(text("UPDATE episodes SET status = 'lost'"))
+    with db.session() as session:
+        assert session.execute(text("PRAGMA foreign_keys")).scalar_one() == 1
+        (sql,) = session.execute(
+            text("SELECT sql FROM sqlite_master WHERE name = 'episodes'")
+        ).one()
+        assert sql.rstrip().endswith("STRICT")
+        (index,) = session.execute(
+            text("SELECT name FROM sqlite_master WHERE type = 'index' AND tbl_name = 'episodes'")
+        ).one()
+        assert index == "ix_episodes_start_utc"
+        assert repository.get_episode(session=session, episode_id=kept).status == "processing"
+
+    downgrade(db, "0003")  # and back: the new statuses become the nearest old ones
+    with db.session() as session:
+        assert repository.get_episode(session=session, episode_id=kept).status == "interrupted"
+        assert repository.count_rows(session=session) == before
+    db.close()

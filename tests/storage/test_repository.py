@@ -133,3 +133,48 @@ def test_list_episodes_newest_first_with_keyset_pages(db: Database) -> None:
             session=session, since=T0 + timedelta(minutes=1), until=T0 + timedelta(minutes=3)
         )
         assert sorted(e.id for e in window) == ids[2:6]
+
+
+def test_update_replaces_a_processing_row_and_its_rows_in_place(db: Database) -> None:
+    rng = np.random.default_rng(5)
+    measured = make_episode(rng, T0, n_steps=6)
+    queued = EpisodeCreate(
+        camera="hallway", start=T0, end=measured.end, status="processing",
+        reason="queued for measurement", gait={"duration_s": 5.0},
+    )  # fmt: skip
+    with db.session(write=True) as session:
+        row = repository.record_episode(session=session, episode=queued)
+    with db.session(write=True) as session:
+        assert repository.update_episode(session=session, episode_id=row, episode=measured) == row
+    with db.session() as session:
+        episode = repository.get_episode(session=session, episode_id=row)
+        assert episode is not None and (episode.status, episode.reason) == ("measured", None)
+        assert len(episode.step_rows) == 6 and episode.gait() == pytest.approx(measured.gait)
+        assert repository.count_rows(session=session)["episodes"] == 1
+    # a row that is not this episode's any more (a new database file): recorded anew
+    other = make_episode(rng, T0 + timedelta(hours=1), status="failed")
+    with db.session(write=True) as session:
+        again = repository.update_episode(session=session, episode_id=row, episode=other)
+    assert again != row
+    with db.session() as session:
+        assert repository.count_rows(session=session)["episodes"] == 2
+        first = repository.get_episode(session=session, episode_id=row)
+        assert first is not None and first.status == "measured"
+
+
+def test_interrupt_processing_marks_only_processing_rows(db: Database) -> None:
+    rng = np.random.default_rng(6)
+    for i, status in enumerate(("processing", "measured", "processing", "unmeasurable")):
+        with db.session(write=True) as session:
+            repository.record_episode(
+                session=session,
+                episode=make_episode(rng, T0 + timedelta(minutes=i), status=status),
+            )
+    with db.session(write=True) as session:
+        assert repository.interrupt_processing(session=session, reason="stopped") == 2
+    with db.session() as session:
+        rows = repository.list_episodes(session=session)
+        assert sorted(e.status for e in rows) == [
+            "interrupted", "interrupted", "measured", "unmeasurable"
+        ]  # fmt: skip
+        assert {e.reason for e in rows if e.status == "interrupted"} == {"stopped"}
