@@ -1,19 +1,33 @@
 """`gaitwatch bench`: speed and accuracy of the tracker on a walking scene rendered from mocap.
 
 The scene is a real motion-capture trial (``../shared/data/mocap`` beside
-the checkout) rendered through a side view (or two views) with noise, a
-shadow and a small calibration error, then run through the whole
-`analyze` path (decode, segment, track, measure). Speed is the tracking
-time alone; accuracy is the lower-body joint error against the mocap's
-joint centres and the walking-speed error against the same gait code run
-on the mocap itself. Without the mocap folder the built-in normative walk
-is used, and the output says so. It measures; it never asserts a time.
+the checkout) lengthened to a ``seconds``-long walk (10 s by default) and
+rendered 640x480 through a side view (or two views) with noise, a shadow and
+a small calibration error, then run through the whole `analyze` path
+(decode, segment, `gaitwatch.tracker.Tracker`, gait) with the shipped
+defaults, `TrackerConfig()`, or with the paper's configuration (``paper``).
+
+It reports the particles a layer weighs and the likelihoods a tracked frame
+really costs (the additions, the initial search, the build's renders and the
+hindsight pass included), the seconds of each part (decoding and segmenting,
+each tracker stage, hindsight, gait) and the episode's real-time factor:
+all processing seconds over the walk's own seconds. Accuracy is the
+lower-body joint error against the mocap's joint centres and the
+walking-speed error against the same gait code run on the mocap itself.
+Without the mocap folder the built-in normative walk is used, and the output
+says so. It measures; it never asserts a time.
+
+With ``repeat`` > 1 the same rendered scene is analysed that many times and
+every time is the median of the runs (a shared machine's timings are noisy);
+the runs' own numbers are listed beside, with the load average.
 """
 
 from __future__ import annotations
 
 import os
+import statistics
 import tempfile
+import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -23,10 +37,36 @@ import numpy as np
 
 from gaitwatch.daemon.offline import analyze_videos, load_calibration_file, result_trajectories
 from gaitwatch.synth.accuracy import lower_body_error, mean_error
+from gaitwatch.tracker.ipf import IPFConfig
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.pipeline import TrackerConfig
 
 DEFAULT_TRIAL = "motion_capture_walk.trc"  # overground, 1.3 m/s, real joint centres
+DEFAULT_SECONDS = 10.0  # the walk the episode real-time factor is measured on
+
+#: The per-frame stages that weigh particles besides the paper's IPF layer.
+ADDITIONS = ("leg_search", "legs_swap", "ankle_search", "refine")
+
+
+def paper_config() -> TrackerConfig:
+    """The paper's configuration: one IPF layer a frame, M = 81, I = 3^4 = 81, 10 degrees.
+
+    No addition that weighs particles (leg search, legs exchanged, ankle
+    search, refinement) and no hindsight pass; the stages that only read the
+    silhouettes' geometry (recentring, depth cue, heading) and the build's
+    choice stay, so the model follows the walker.
+    """
+    base = TrackerConfig()
+    return replace(
+        base,
+        ipf=IPFConfig(),
+        stages=tuple(s for s in base.stages if s not in ADDITIONS),
+        refine_M=0,
+        leg_search=False,
+        legs_swap=False,
+        ankle_search=False,
+        retrack_frames=0,
+    )
 
 
 def shared_mocap_dir() -> Path | None:
@@ -57,80 +97,186 @@ def make_scene(
         return paths, name
     if setup != "side":
         raise RuntimeError("the two-camera bench needs ../shared/data/mocap beside the checkout")
-    return demo_scene(workdir, seed=seed), "normative_walk (../shared/data/mocap not found)"
+    kwargs = {} if seconds is None else {"seconds": seconds}
+    return demo_scene(workdir, seed=seed, **kwargs), "normative_walk (no ../shared/data/mocap)"
+
+
+def bench_config(
+    *,
+    paper: bool = False,
+    M: int | None = None,
+    interval_deg: float | None = None,
+    target_px: float | None = None,
+) -> TrackerConfig:
+    """The shipped defaults (or the paper's configuration), with any value given overridden."""
+    cfg = paper_config() if paper else TrackerConfig()
+    ipf = cfg.ipf
+    if M is not None:
+        ipf = replace(ipf, M=M)
+    if interval_deg is not None:
+        ipf = replace(ipf, interval_deg=interval_deg)
+    cfg = replace(cfg, ipf=ipf)
+    return cfg if target_px is None else replace(cfg, target_px=target_px)
 
 
 def run_bench(
     *,
     trial: str | None = None,
     setup: str = "side",
-    M: int = 81,
-    interval_deg: float = 10.0,
-    target_px: float = 96.0,
+    paper: bool = False,
+    M: int | None = None,
+    interval_deg: float | None = None,
+    target_px: float | None = None,
     threads: int | None = None,
-    seconds: float | None = None,
+    seconds: float | None = DEFAULT_SECONDS,
     seed: int = 0,
+    repeat: int = 1,
     tracker_config: TrackerConfig | None = None,
 ) -> dict[str, Any]:
-    """One benchmark run; returns the JSON object of the spec's section 7 (and more)."""
-    from gaitwatch.daemon.scene_files import read_ground_truth
-    from gaitwatch.tracker.gait import analyze_gait
+    """One benchmark; returns the JSON object of the spec's section 7 (and more).
 
+    ``tracker_config`` replaces the shipped/paper choice and the overrides.
+    """
+    if repeat < 1:
+        raise ValueError(f"repeat={repeat}: need at least one run")
+    saved_threads = numba.get_num_threads()
     if threads is not None:
         numba.set_num_threads(threads)
-    base = tracker_config or TrackerConfig()
-    cfg = replace(base, target_px=target_px, ipf=replace(base.ipf, M=M, interval_deg=interval_deg))
+    try:
+        return _run(trial, setup, paper, threads, seconds, seed, repeat, tracker_config, M,
+                    interval_deg, target_px)  # fmt: skip
+    finally:
+        numba.set_num_threads(saved_threads)
+
+
+def _run(
+    trial: str | None,
+    setup: str,
+    paper: bool,
+    threads: int | None,
+    seconds: float | None,
+    seed: int,
+    repeat: int,
+    tracker_config: TrackerConfig | None,
+    M: int | None,
+    interval_deg: float | None,
+    target_px: float | None,
+) -> dict[str, Any]:
+    from gaitwatch.daemon.scene_files import read_ground_truth
+
+    cfg = tracker_config or bench_config(
+        paper=paper, M=M, interval_deg=interval_deg, target_px=target_px
+    )
+    runs: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory(prefix="gaitwatch-bench-") as tmp:
         paths, source = make_scene(Path(tmp), trial=trial, setup=setup, seconds=seconds, seed=seed)
         truth = read_ground_truth(paths.ground_truth)
         cams = load_calibration_file(paths.calibration)
         height = float(truth.get("height_m") or 1.72)
-        timings: dict[str, float] = {}
-        result = analyze_videos(
-            paths.videos,
-            cams,
-            height,
-            tracker_config=cfg,
-            rng=np.random.default_rng(seed),
-            timings=timings,
-        )
+        for _ in range(repeat):
+            timings: dict[str, float] = {}
+            load = os.getloadavg()[0]
+            t0 = time.perf_counter()
+            result = analyze_videos(
+                paths.videos,
+                cams,
+                height,
+                tracker_config=cfg,
+                rng=np.random.default_rng(seed),
+                timings=timings,
+            )
+            timings["total_s"] = time.perf_counter() - t0
+            timings["gait_s"] = _gait_seconds(result)
+            timings["loadavg_1min"] = load
+            runs.append(timings)
     fps_video = float(result["fps"])
     est, idx = result_trajectories(result)
     gt = {n: truth["points"][n][idx] for n in JOINTS}
     err = lower_body_error(est, gt, allow_swap=len(cams) == 1)
     err_true = lower_body_error(est, gt, allow_swap=False)
-    speed_err = None
-    if result["episodes"]:
-        ep = max(result["episodes"], key=lambda e: e["end_frame"] - e["start_frame"])
-        first, last = ep["start_frame"], ep["end_frame"]
-        gt_ep = {n: truth["points"][n][first : last + 1] for n in JOINTS}
-        true_speed = analyze_gait(gt_ep, fps_video).parameters.get("speed_mps")
-        got = ep["gait"].get("speed_mps")
-        if true_speed and got is not None:
-            speed_err = 100.0 * abs(got - true_speed) / true_speed
     n = len(result["frames"])
-    track_s = timings["track_s"]
+    read = int(result["frames_read"])
+    walk_s = read / fps_video
+    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    track_s, likelihoods = med["track_s"], runs[0]["likelihoods"]
+    stages = {k[len("stage.") :]: v for k, v in med.items() if k.startswith("stage.")}
+    processing = med["total_s"]
     return {
+        "config": "paper" if (paper and tracker_config is None) else "shipped",
         "particles": cfg.ipf.N,
         "M": cfg.ipf.M,
         "I": cfg.ipf.I,
         "interval_deg": cfg.ipf.interval_deg,
         "cameras": len(cams),
-        "working_px": target_px,
+        "working_px": cfg.target_px,
         "frames": n,
+        "frames_read": read,
+        "walk_s": round(walk_s, 3),
         "fps": round(n / track_s, 3) if track_s > 0 else None,
-        "likelihoods_per_s": round(timings["likelihoods"] / track_s) if track_s > 0 else None,
-        # the IPF layer's particles plus the refinement pass and the leg search
-        "likelihoods_per_frame": round(timings["likelihoods"] / n) if n else None,
+        "likelihoods_per_s": round(likelihoods / track_s) if track_s > 0 else None,
+        # everything a tracked frame weighs: the IPF layer, the additions, the initial
+        # search, the build's renders and the hindsight pass
+        "likelihoods_per_frame": round(likelihoods / n) if n else None,
+        "episode_fps": round(read / processing, 3) if processing > 0 else None,
+        "episode_rtf": round(processing / walk_s, 4) if walk_s > 0 else None,
+        "seconds": {
+            "segmentation": _round(med["segment_s"], 4),
+            "tracking": _round(track_s, 4),
+            "stages": {k: _round(v, 4) for k, v in sorted(stages.items())},
+            "hindsight": _round(stages.get("hindsight", 0.0), 4),
+            "gait": _round(med["gait_s"], 4),
+            "total": _round(processing, 4),
+        },
+        "repeat": repeat,
+        "runs_total_s": [_round(r["total_s"], 3) for r in runs],
+        "runs_fps": [round(n / r["track_s"], 2) if r["track_s"] > 0 else None for r in runs],
+        "loadavg_1min": [_round(r["loadavg_1min"], 2) for r in runs],
         "cores": numba.get_num_threads(),
         "cpu_count": os.cpu_count(),
-        "segment_fps": round(n / timings["segment_s"], 2) if timings["segment_s"] > 0 else None,
+        "segment_fps": round(read / med["segment_s"], 2) if med["segment_s"] > 0 else None,
         "mpjpe_lower_m": _round(mean_error(err)),
         "mpjpe_lower_true_labels_m": _round(mean_error(err_true)),
-        "speed_err_pct": _round(speed_err, 2),
+        "speed_err_pct": _round(_speed_error(result, truth, fps_video), 2),
         "scene": source,
         "setup": setup,
     }
+
+
+def _gait_seconds(result: dict[str, Any]) -> float:
+    """Seconds the gait analysis of the result's bouts takes (timed again on its points)."""
+    from gaitwatch.tracker.gait import analyze_gait
+
+    pts, idx = result_trajectories(result)
+    where = {i: k for k, i in enumerate(idx)}
+    weights = [f["weight"] for f in result["frames"]]
+    t0 = time.perf_counter()
+    for ep in result["episodes"]:
+        first, last = ep["start_frame"], ep["end_frame"]
+        bout = {n: np.full((last - first + 1, 3), np.nan) for n in JOINTS}
+        w = np.zeros(last - first + 1)
+        for i in range(first, last + 1):
+            if i in where:
+                w[i - first] = weights[where[i]]
+                for n in JOINTS:
+                    bout[n][i - first] = pts[n][where[i]]
+        analyze_gait(bout, result["fps"], weights=w)
+    return time.perf_counter() - t0
+
+
+def _speed_error(result: dict[str, Any], truth: dict[str, Any], fps: float) -> float | None:
+    """Percent error of the longest bout's walking speed against the mocap's own."""
+    from gaitwatch.tracker.gait import analyze_gait
+
+    if not result["episodes"]:
+        return None
+    ep = max(result["episodes"], key=lambda e: e["end_frame"] - e["start_frame"])
+    first, last = ep["start_frame"], ep["end_frame"]
+    gt_ep = {n: truth["points"][n][first : last + 1] for n in JOINTS}
+    true_speed = analyze_gait(gt_ep, fps).parameters.get("speed_mps")
+    got = ep["gait"].get("speed_mps")
+    if not true_speed or got is None:
+        return None
+    return 100.0 * abs(got - true_speed) / true_speed
 
 
 def _round(v: float | None, nd: int = 4) -> float | None:
@@ -138,11 +284,9 @@ def _round(v: float | None, nd: int = 4) -> float | None:
 
 
 SWEEP = (
-    # particles: M with the paper's I = 81
-    {"M": 9},
-    {"M": 81},
-    {"M": 729},
+    {"paper": True},
     {"setup": "two"},
+    {"M": 27},
     {"target_px": 160.0},
     {"threads": 1},
     {"threads": 2},

@@ -9,11 +9,14 @@ into a temporary folder, writes a config whose camera plays that file with
 wall time), with the database and token file in the same folder and the API
 on a free loopback port, and starts the real daemon as a child process.
 
-Every ``--interval`` seconds it reads VmRSS and VmHWM from /proc/PID/status of
+Every ``--interval`` seconds it reads VmRSS and VmHWM from /proc/PID/status (and
+Pss from /proc/PID/smaps_rollup, which counts a shared library's pages once among
+the processes that map it, so the processes' Pss add up) of
 the daemon and of each of its descendants (the tracker worker processes, the
 multiprocessing resource tracker) and the number of episodes in the SQLite
 database. At the end it prints a table and one JSON line: per process the RSS
-at start (first sample), after 10 minutes, peak and end, and the slope of RSS
+at start (first sample), after 5 and 10 minutes, peak and end, the end's change
+against the 5-minute value (the issue's criterion), and the slope of RSS
 in MB per hour fitted over the second half of the run (start-up growth such
 as lazily compiled numba kernels and allocator warm-up excluded), and the
 median RSS of each 10 minutes (single samples catch per-episode peaks).
@@ -43,7 +46,12 @@ from typing import Any
 
 
 def proc_status(pid: int) -> dict[str, int] | None:
-    """VmRSS and VmHWM (kB) of a process, or None when it is gone."""
+    """VmRSS and VmHWM (kB) of a process, and its Pss where the kernel tells it; None when gone.
+
+    RSS counts every shared page (numpy, numba's LLVM, OpenCV) in each process
+    that maps it; Pss shares such a page among them, so the processes' Pss add
+    up to the memory they take together.
+    """
     try:
         text = Path(f"/proc/{pid}/status").read_text()
     except OSError:
@@ -53,6 +61,13 @@ def proc_status(pid: int) -> dict[str, int] | None:
         key, _, value = line.partition(":")
         if key in ("VmRSS", "VmHWM"):
             out[key] = int(value.split()[0])
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key == "Pss":
+                out["Pss"] = int(value.split()[0])
+    except (OSError, ValueError, IndexError):
+        pass
     return out if "VmRSS" in out else None
 
 
@@ -168,6 +183,7 @@ def summarise(series: dict[str, list[tuple[float, float, float]]], minutes: floa
             continue
         end_t = pts[-1][0]
         at10 = min(pts, key=lambda p: abs(p[0] - 600.0))
+        at5 = min(pts, key=lambda p: abs(p[0] - 300.0))
         half = [(t, v) for t, v, _ in pts if t >= end_t / 2]
         s = slope_mb_per_h(half)
         # medians per 10 minutes: robust to the per-episode peaks a single sample can catch
@@ -177,7 +193,12 @@ def summarise(series: dict[str, list[tuple[float, float, float]]], minutes: floa
         ]
         out[name] = {
             "start_mb": round(pts[0][1], 1),
+            "at_5min_mb": round(at5[1], 1) if end_t >= 300 else None,
             "at_10min_mb": round(at10[1], 1) if end_t >= 600 else None,
+            # the issue's criterion: the end within 5 % of the value after the first 5 minutes
+            "end_vs_5min_pct": round(100.0 * (pts[-1][1] / at5[1] - 1.0), 2)
+            if end_t >= 300
+            else None,
             "peak_mb": round(max(v for _, v, _ in pts), 1),
             "end_mb": round(pts[-1][1], 1),
             "hwm_mb": round(max(h for _, _, h in pts), 1),
@@ -187,6 +208,18 @@ def summarise(series: dict[str, list[tuple[float, float, float]]], minutes: floa
             "slope_mb_per_h_second_half": None if s is None else round(s, 2),
             "median_mb_per_10min": [round(statistics.median(w), 1) for w in windows if w],
         }
+    return out
+
+
+def summarise_pss(pss: dict[str, list[tuple[float, float]]]) -> dict[str, Any]:
+    """Per process Pss (MB) after 5 minutes and at the end, and all processes' sum at the end."""
+    out: dict[str, Any] = {}
+    total_end = 0.0
+    for name, pts in pss.items():
+        at5 = min(pts, key=lambda p: abs(p[0] - 300.0))
+        out[name] = {"at_5min_mb": round(at5[1], 1), "end_mb": round(pts[-1][1], 1)}
+        total_end += pts[-1][1]
+    out["total_end_mb"] = round(total_end, 1)
     return out
 
 
@@ -215,6 +248,7 @@ def main() -> int:
 
     names: dict[int, str] = {daemon.pid: "daemon"}
     series: dict[str, list[tuple[float, float, float]]] = {}
+    pss: dict[str, list[tuple[float, float]]] = {}
     rows: list[dict[str, Any]] = []
     t0 = time.monotonic()
     end = t0 + args.minutes * 60.0
@@ -247,6 +281,8 @@ def main() -> int:
                 rss, hwm = st["VmRSS"] / 1024, st.get("VmHWM", 0) / 1024
                 series.setdefault(name, []).append((now, rss, hwm))
                 row[name] = round(rss, 1)
+                if "Pss" in st:
+                    pss.setdefault(name, []).append((now, st["Pss"] / 1024))
             row["episodes"] = episode_counts(root / "gaitwatch.db")
             rows.append(row)
             procs = "  ".join(f"{k}={v}" for k, v in row.items() if k not in ("t_s", "episodes"))
@@ -273,6 +309,7 @@ def main() -> int:
         "interval_s": args.interval,
         "scene_s": args.seconds,
         "rss_mb": summarise(series, args.minutes),
+        "pss_mb": summarise_pss(pss),
         "episodes": episode_counts(root / "gaitwatch.db"),
         "daemon_rc": daemon.returncode,
         "folder": str(root),

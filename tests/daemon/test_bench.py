@@ -1,4 +1,4 @@
-"""`gaitwatch bench`: the spec's JSON line (section 7) from a real, small run."""
+"""`gaitwatch bench`: the spec's JSON line (section 7) and its per-stage split, from real runs."""
 
 from __future__ import annotations
 
@@ -12,21 +12,43 @@ from gaitwatch.daemon.cli import main
 SPEC_KEYS = ("particles", "frames", "fps", "likelihoods_per_s", "cores", "mpjpe_lower_m")
 
 
+def _bench(capsys: pytest.CaptureFixture[str], *args: str) -> dict:  # type: ignore[type-arg]
+    assert main(["bench", *args]) == 0
+    return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
 @pytest.mark.slow
-def test_bench_prints_the_spec_json_line(capsys: pytest.CaptureFixture[str]) -> None:
-    # M = 3 keeps it quick; the keys and their consistency are what is checked, not speed
-    assert main(["bench", "--M", "3"]) == 0
-    line = capsys.readouterr().out.strip().splitlines()[-1]
-    out = json.loads(line)
-    for key in (*SPEC_KEYS, "speed_err_pct"):
-        assert key in out, key
-    assert out["particles"] == 3 * 81 and out["M"] == 3 and out["I"] == 81
-    assert out["interval_deg"] == 10.0
-    assert out["frames"] > 20 and out["cores"] >= 1
-    assert out["fps"] > 0 and out["likelihoods_per_s"] > 0
-    # each frame weighs the IPF layer plus the refinement pass and the leg search
-    assert out["likelihoods_per_frame"] > out["particles"]
-    assert out["likelihoods_per_s"] == pytest.approx(
-        out["fps"] * out["likelihoods_per_frame"], rel=0.05
-    )
-    assert np.isfinite(out["mpjpe_lower_m"]) and 0.0 < out["mpjpe_lower_m"] < 0.4
+def test_bench_measures_the_shipped_defaults_and_the_paper(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # M = 3 keeps it quick; what is checked is what the numbers say about each other
+    shipped = _bench(capsys, "--M", "3", "--seconds", "3")
+    paper = _bench(capsys, "--paper", "--M", "3", "--seconds", "3")
+    for out in (shipped, paper):
+        for key in (*SPEC_KEYS, "speed_err_pct", "episode_rtf", "seconds"):
+            assert key in out, key
+        assert out["particles"] == 3 * 81 and out["M"] == 3 and out["I"] == 81
+        # a 3 s walk after the scene's 1 s of empty room, at 20 fps
+        assert out["frames_read"] == 80 and out["walk_s"] == 4.0
+        assert out["frames"] > 20 and out["cores"] >= 1
+        assert out["likelihoods_per_s"] == pytest.approx(
+            out["fps"] * out["likelihoods_per_frame"], rel=0.05
+        )
+        sec = out["seconds"]
+        # the episode's processing holds decoding/segmenting, tracking and gait
+        assert sec["total"] >= 0.99 * (sec["segmentation"] + sec["tracking"] + sec["gait"])
+        assert out["episode_rtf"] == pytest.approx(sec["total"] / out["walk_s"], rel=1e-3)
+        assert out["episode_fps"] == pytest.approx(out["frames_read"] / sec["total"], rel=1e-3)
+        # the tracker's stages (hindsight among them) account for its time
+        assert 0.8 * sec["tracking"] <= sum(sec["stages"].values()) <= 1.01 * sec["tracking"]
+        assert sec["stages"]["ipf"] > 0 and sec["gait"] > 0
+        assert np.isfinite(out["mpjpe_lower_m"]) and 0.0 < out["mpjpe_lower_m"] < 0.4
+    assert shipped["config"] == "shipped" and shipped["interval_deg"] == 20.0
+    assert paper["config"] == "paper" and paper["interval_deg"] == 10.0
+    # the paper weighs one IPF layer a frame; the shipped defaults add searches, the
+    # refinement and the hindsight pass, and the bench counts every likelihood
+    assert shipped["likelihoods_per_frame"] > paper["likelihoods_per_frame"] >= 3 * 81
+    assert shipped["seconds"]["hindsight"] > 0 and shipped["seconds"]["stages"]["refine"] > 0
+    assert paper["seconds"]["hindsight"] == 0
+    additions = {"refine", "leg_search", "legs_swap", "ankle_search"}
+    assert not additions & set(paper["seconds"]["stages"])

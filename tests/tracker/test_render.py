@@ -5,15 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaitwatch.synth.scene_setups import side_view
+from gaitwatch.synth.scene_setups import look_at, side_view
+from gaitwatch.tracker import render
 from gaitwatch.tracker.body_model import BodyModel
+from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.render import (
     PackedSilhouette,
+    PackedViews,
     overlap_counts,
     project_capsule_points,
     project_capsules,
     reference_mask,
     render_mask,
+    weigh_counts,
 )
 
 W, H = 150, 110  # deliberately not a multiple of 64 wide: rows of 3 words, the last partial
@@ -265,3 +269,121 @@ def test_projecting_points_once_gives_the_capsules_projection_exactly() -> None:
     assert np.isnan(got[0][0]).any() and np.isfinite(got[0][1:]).all()
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
+
+
+# ------------------------------------------------------------ the fused kernel
+
+
+@pytest.fixture(params=["serial", "parallel"])
+def kernel_path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Run `weigh_counts` on one thread, or on all threads whatever the batch's size."""
+    monkeypatch.setattr(render, "PARALLEL_MIN", 1 << 60 if request.param == "serial" else 1)
+    return str(request.param)
+
+
+def _flat_camera(w: int, h: int) -> Camera:
+    """A camera whose pixels are the points' own x, y at depth 1 (radii in pixels unchanged)."""
+    K = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    return Camera("flat", (w, h), K, np.zeros(5), np.zeros(3), np.zeros(3))
+
+
+def _as_points(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Capsules (N, C, 2) x2 as points (N, 2C, 3) at depth 1: segment c runs from c to C + c."""
+    n, c = a.shape[:2]
+    P = np.ones((n, 2 * c, 3))
+    P[:, :c, :2], P[:, c:, :2] = a, b
+    return P, np.arange(c), np.arange(c) + c
+
+
+def _numpy_counts(model: np.ndarray, mask: np.ndarray, roi: tuple[int, int, int, int]):  # type: ignore[no-untyped-def]
+    """Nc, Ns, Nm of a boolean model image against a mask, model pixels counted in the ROI."""
+    x0, y0, w, h = roi
+    m, s = model[y0 : y0 + h, x0 : x0 + w], mask[y0 : y0 + h, x0 : x0 + w]
+    nc = int((m & s).sum())
+    return nc, int(mask.sum()) - nc, int((m & ~s).sum())
+
+
+@pytest.mark.parametrize(("w", "h", "margin"), [(150, 110, 0.5), (333, 200, 0.3), (64, 64, 2.0)])
+def test_fused_counts_equal_numpy_counts_of_the_reference(
+    w: int, h: int, margin: float, kernel_path: str
+) -> None:
+    """`weigh_counts` (projection, two-pass drawing, popcount in one call) against the
+    pixel-by-pixel reference counted with numpy, on random capsules some of which leave the
+    image, with the per-particle radii of the reference given as the capsules' own."""
+    rng = np.random.default_rng(w * h)
+    mask = _silhouette(rng, w, h)
+    sil = PackedSilhouette(mask, margin)
+    a, b, ra, rb = _random_capsules(rng, 30, 17, w, h)
+    views = PackedViews.of([(_flat_camera(w, h), sil)])
+    for n in range(30):
+        P, ia, ib = _as_points(a[n : n + 1], b[n : n + 1])
+        nc, nm = weigh_counts(views, P, ia, ib, ra[n], rb[n])
+        model = reference_mask(a[n], b[n], ra[n], rb[n], (w, h))
+        exp_nc, exp_ns, exp_nm = _numpy_counts(model, mask, sil.roi)
+        assert (nc[0, 0], views.areas[0] - nc[0, 0], nm[0, 0]) == (exp_nc, exp_ns, exp_nm)
+
+
+@pytest.mark.parametrize("case", sorted(DEGENERATE))
+def test_fused_counts_on_degenerate_capsules(case: str, kernel_path: str) -> None:
+    pa, pb, r1, r2 = DEGENERATE[case]
+    a, b = np.array([[pa]]), np.array([[pb]])
+    mask = np.zeros((H, W), bool)
+    mask[20:90, 40:110] = True  # a box: the model's pixels inside and outside it both count
+    sil = PackedSilhouette(mask, margin=1.0)  # the ROI is the whole image
+    assert sil.roi == (0, 0, W, H)
+    P, ia, ib = _as_points(a, b)
+    nc, nm = weigh_counts(PackedViews.of([(_flat_camera(W, H), sil)]), P, ia, ib, [r1], [r2])
+    model = reference_mask(a[0], b[0], np.array([r1]), np.array([r2]), (W, H))
+    exp_nc, _, exp_nm = _numpy_counts(model, mask, sil.roi)
+    assert (nc[0, 0], nm[0, 0]) == (exp_nc, exp_nm)
+
+
+def _random_particles(model: BodyModel, rng: np.random.Generator, n: int) -> np.ndarray:
+    """Configurations spread over the joint ranges around a walker 0-2 m from the origin."""
+    lo, hi = model.lower.copy(), model.upper.copy()
+    lo[:2], hi[:2] = -1.0, 1.0
+    lo[3], hi[3] = -180.0, 180.0
+    return model.ground(rng.uniform(lo, hi, (n, lo.size)))
+
+
+def test_fused_counts_equal_the_plain_path_on_random_particles(kernel_path: str) -> None:
+    """The tracker's kernel against `project_capsule_points` + `overlap_counts`, a row at a
+    time, camera by camera: the same Nc, Ns, Nm bit for bit on 3000 random particles seen by
+    three cameras (one with lens distortion, ROIs of different sizes), one particle on a lens."""
+    rng = np.random.default_rng(2007)
+    model = BodyModel(1.72)
+    Q = _random_particles(model, rng, 3000)
+    distorted = side_view()
+    distorted = type(distorted)(
+        distorted.name, distorted.size, distorted.K, np.array([-0.12, 0.03, 0.001, -0.002, 0.004]),
+        distorted.rvec, distorted.tvec, distorted.table,
+    )  # fmt: skip
+    cams = [
+        distorted.scaled(0.2),
+        look_at((2.5, -2.5, 1.2), (0.0, 0.0, 0.9), size=(160, 120), focal_px=150.0),
+        look_at((-3.0, 2.0, 1.5), (0.0, 0.0, 0.9), size=(320, 240), focal_px=320.0),
+    ]
+    Q[0, :3] = cams[1].center + [0.0, 0.0, -0.9]  # some of its segments reach the lens
+    P, ia, ib, rA, rB = model.capsule_points(Q)
+    sils = []
+    for k, cam in enumerate(cams):
+        # each view's silhouette: a random particle's render, so the ROIs differ in size
+        a, b, ra, rb = project_capsule_points(cam, P[10 + k : 11 + k], ia, ib, rA, rB)
+        sils.append(PackedSilhouette(render_mask(a, b, ra, rb, cam.size), margin=0.3 + 0.2 * k))
+    assert len({s.bits.shape for s in sils}) == 3
+    nc, nm = weigh_counts(PackedViews.of(list(zip(cams, sils, strict=True))), P, ia, ib, rA, rB)
+    assert nc.shape == nm.shape == (3, 3000)
+    for v, (cam, sil) in enumerate(zip(cams, sils, strict=True)):
+        a, b, ra, rb = project_capsule_points(cam, P, ia, ib, rA, rB)
+        want_nc, want_ns, want_nm = overlap_counts(sil, a, b, ra, rb)
+        np.testing.assert_array_equal(nc[v], want_nc)
+        np.testing.assert_array_equal(sil.area - nc[v], want_ns)
+        np.testing.assert_array_equal(nm[v], want_nm)
+        assert (want_nc > 0).sum() > 100 and (want_nm > 0).sum() > 1000  # not all empty
+    # the view's own particle matches itself
+    assert nm[0, 10] == 0 and nc[0, 10] == sils[0].area
+
+
+def test_packed_views_refuse_no_view() -> None:
+    with pytest.raises(ValueError, match="at least one camera"):
+        PackedViews.of([])
