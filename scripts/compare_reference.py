@@ -25,7 +25,8 @@ is not needed here.
 Usage::
 
     .venv/bin/python scripts/compare_reference.py REF.json ANALYZE.json CALIB.toml \
-        [--camera 0] [--frames A-B] [--min-visibility 0.5] [--worst 8] [--json OUT]
+        [--camera 0] [--frames A-B] [--min-visibility 0.5] [--person-px PX] \
+        [--worst 8] [--target-pct 8] [--json OUT]
 
 Prints a table per joint and overall, the worst frames, and one JSON line.
 """
@@ -164,7 +165,8 @@ def leg_span_ratio(
 
 
 def summarize(
-    scores: Scores, frames: NDArray[np.int64], person_px: float, worst: int = 8
+    scores: Scores, frames: NDArray[np.int64], person_px: float, worst: int = 8,
+    target_pct: float = 8.0,
 ) -> dict:
     """Medians per joint, per joint kind and overall (as % of ``person_px`` and pixels).
 
@@ -178,6 +180,8 @@ def summarize(
         The person's pixel height.
     worst : int
         How many of the worst frames (largest mean error) to list.
+    target_pct : float
+        The share of frames whose mean error is within this % is reported too.
     """
     e = scores.errors
 
@@ -227,6 +231,10 @@ def summarize(
         "per_joint": per_joint,
         "frames_scored": int(scored.sum()),
         "frames_swapped": int((scores.swapped & scored).sum()),
+        "target_pct": target_pct,
+        "frames_within_target_pct": round(
+            100 * float((frame_mean[scored] <= target_pct * person_px / 100).mean()), 1
+        ) if scored.any() else None,
         "worst_frames": worst_frames,
     }
 
@@ -275,6 +283,7 @@ def parse_frames(text: str | None) -> tuple[int, int] | None:
 def compare(
     ref: dict, analysis: dict, cam: Camera, *, min_visibility: float,
     person_px: float | None, frame_range: tuple[int, int] | None, worst: int,
+    target_pct: float = 8.0,
 ) -> dict:
     """The whole comparison; the report document."""
     if tuple(ref["size"]) != tuple(cam.size):
@@ -303,7 +312,7 @@ def compare(
     rp = np.stack([ref_pts[i] for i in both])
     rv = np.stack([ref_vis[i] for i in both])
     scores = swap_tolerant_errors(trk, rp, rv)
-    report = summarize(scores, np.array(both), height, worst)
+    report = summarize(scores, np.array(both), height, worst, target_pct)
     span = leg_span_ratio(trk, rp, rv)
     report["leg_span_ratio"] = None if span is None else round(span, 3)
     report["coverage"] = {
@@ -340,6 +349,8 @@ def print_report(r: dict) -> None:
                   f"{s['p90_pct']:7.2f} {bias_txt:>14s}")
         else:
             print(f"{name:10s} {0:5d} {'-':>9s}")
+    print(f"frames whose mean error is within {r['target_pct']:g} %: "
+          f"{r['frames_within_target_pct']} %")
     print("worst frames:")
     for w in r["worst_frames"]:
         print(f"  {w['frame']:5d} mean {w['mean_pct']:6.2f} %  worst {w['worst_joint']} "
@@ -356,6 +367,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--min-visibility", type=float, default=0.5)
     ap.add_argument("--person-px", type=float, help="the person's pixel height (overrides)")
     ap.add_argument("--worst", type=int, default=8)
+    ap.add_argument("--target-pct", type=float, default=8.0,
+                    help="also report the share of frames within this %% (default 8, issue 16)")
     ap.add_argument("--json", type=Path, help="also write the report here")
     args = ap.parse_args(argv)
     docs = []
@@ -372,7 +385,7 @@ def main(argv: list[str]) -> int:
     cam = tracked_camera(cams, analysis, args.camera)
     report = compare(
         ref, analysis, cam, min_visibility=args.min_visibility, person_px=args.person_px,
-        frame_range=parse_frames(args.frames), worst=args.worst,
+        frame_range=parse_frames(args.frames), worst=args.worst, target_pct=args.target_pct,
     )
     print_report(report)
     line = json.dumps(report)

@@ -76,12 +76,13 @@ def test_summary_percentages_and_worst_frames(cr):
     err[3] = [10, 10, 10, 10, 10, 70]  # frame 3: one ankle 70 px off
     s = cr.Scores(errors=err, swapped=np.zeros(T, bool), as_labelled=err,
                   delta=np.zeros((T, 6, 2)))
-    r = cr.summarize(s, np.arange(100, 100 + T), person_px=500.0, worst=2)
+    r = cr.summarize(s, np.arange(100, 100 + T), person_px=500.0, worst=2, target_pct=3.0)
     assert r["overall"]["median_pct"] == 2.0 and r["overall"]["n"] == 30
     assert r["per_joint"]["r_ankle"]["p90_pct"] == pytest.approx(100 * 46 / 500, abs=0.01)
     assert r["worst_frames"][0]["frame"] == 103
     assert r["worst_frames"][0]["worst_joint"] == "r_ankle"
     assert r["worst_frames"][0]["worst_joint_pct"] == 14.0
+    assert r["frames_within_target_pct"] == 80.0  # frame 3's mean, 20 px, is over 8 % of 500
 
 
 def test_compare_projects_the_tracked_joints_through_the_levelled_camera(cr):
