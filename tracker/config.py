@@ -57,8 +57,12 @@ class TrackerConfig:
     # way per frame toward the depth the silhouette's cues give.
     depth_gain: float = 0.3
     depth_cues: tuple[str, ...] = ("height",)  # floor, height
+    depth_cue_frames: int = 5  # the cue's median over this many frames
+    depth_step_max_m: float = 0.05  # the most the cue moves the root in one frame
     # Silhouette height / body height while walking (the lowest row being the near foot).
     apparent_height: float = 1.0
+    # The height cue scaled by how tall the estimate's pose stands (a stooped walker).
+    depth_pose_height: bool = True
     # ipf: with one camera, the root's noise along its optical axis is scaled by
     # this, since the depth cues set it instead.
     depth_noise_scale: float = 0.33

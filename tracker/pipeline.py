@@ -64,6 +64,8 @@ class SequenceTracker:
         self.previous_columns: list[float | None] | None = None
         self._waited = 0  # frames a cut silhouette has delayed the initial search
         self.path: deque[NDArray[np.float64]] = deque(maxlen=max(self.config.travel_window, 2))
+        #: per camera, the depths its cues gave over the last frames (`stages.depth_cue`)
+        self.depth_seen: dict[int, deque[float]] = {}
         self.lost = True
         self.likelihood_evaluations = 0
         #: seconds spent in each stage (and "initialise", "observe"), for the benchmark
@@ -106,6 +108,7 @@ class SequenceTracker:
         back = copy.deepcopy(self)
         back.config = replace(back.config, heading_pull=0.0)
         back.path.clear()
+        back.depth_seen.clear()
         back.lost = False
         return back
 
@@ -162,6 +165,7 @@ class SequenceTracker:
         if self.lost:
             self._waited = 0
             self.path.clear()
+            self.depth_seen.clear()
             self._initialise(obs, origin)
             self.lost = False
             t = self._timed("initialise", t)

@@ -15,6 +15,7 @@ current frame's silhouettes and the filter's state.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -22,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from gaitwatch.tracker.body_model import DOF_INDEX
 from gaitwatch.tracker.geometry import (
     apparent_height_depth,
     floor_direction,
@@ -29,6 +31,7 @@ from gaitwatch.tracker.geometry import (
     travel_axis_offset,
 )
 from gaitwatch.tracker.ipf import ankle_search, leg_search, legs_exchanged
+from gaitwatch.tracker.joints import JOINT_INDEX
 from gaitwatch.tracker.likelihood import FrameObservation
 
 if TYPE_CHECKING:
@@ -48,6 +51,8 @@ class FrameState:
 
 
 Stage = Callable[["SequenceTracker", FrameState], None]
+HEAD = JOINT_INDEX["head"]
+TRUNK_LEAN = [DOF_INDEX[n] for n in ("pelvis_tilt", "trunk_flexion", "neck_flexion")]
 
 
 def recentre(tracker: SequenceTracker, frame: FrameState) -> None:
@@ -74,7 +79,7 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     cfg = tracker.config
     root = tracker.ipf.estimate[:3]
     moves = []
-    for cam, mask in zip(tracker.cameras, frame.masks, strict=True):
+    for k, (cam, mask) in enumerate(zip(tracker.cameras, frame.masks, strict=True)):
         direction = floor_direction(cam)
         if direction is None or not mask.any():
             continue
@@ -83,15 +88,41 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
         if "floor" in cfg.depth_cues:
             cues.append(float(np.dot(frame.origin - root[:2], axis)))
         if "height" in cfg.depth_cues:
-            height = cfg.apparent_height * tracker.model.height_m
+            height = cfg.apparent_height * tracker.model.height_m * pose_height_ratio(tracker)
             near = tracker.model.shape.hip_half_width  # the feet are under the hips
             d = apparent_height_depth(cam, mask, root, height, near)
             if d is not None:
                 cues.append(d)
-        if cues:
-            moves.append(np.mean(cues) * axis)
+        if not cues:
+            continue
+        # The depth the cues put the person at, as a median over the last frames: a
+        # silhouette that lost its legs for a frame or two (a real clip's fragments)
+        # reads metres off, and a walker's depth changes little from frame to frame.
+        here = float(np.dot(root[:2], axis))
+        seen = tracker.depth_seen.setdefault(k, deque(maxlen=cfg.depth_cue_frames))
+        seen.append(here + float(np.mean(cues)))
+        move = float(np.median(seen)) - here
+        moves.append(move * axis)
     if moves:
-        frame.shift[:2] += cfg.depth_gain * np.mean(moves, axis=0)
+        step = cfg.depth_gain * np.mean(moves, axis=0)
+        length = float(np.hypot(step[0], step[1]))
+        if length > cfg.depth_step_max_m:
+            step *= cfg.depth_step_max_m / length
+        frame.shift[:2] += step
+
+
+def pose_height_ratio(tracker: SequenceTracker) -> float:
+    """How tall the estimate's pose stands against the model standing upright (1.0 when
+    ``depth_pose_height`` is off): a stooped walker's silhouette is shorter than their
+    stated height, and read as upright it would put them too far away."""
+    if not tracker.config.depth_pose_height:
+        return 1.0
+    model = tracker.model
+    q = tracker.ipf.estimate
+    upright = q.copy()  # the same legs, so only the trunk's and neck's lean counts
+    upright[TRUNK_LEAN] = 0.0
+    now, standing = model.points(model.ground(np.stack([q, upright])))[:, HEAD, 2]
+    return float(np.clip(now / standing, 0.7, 1.0)) if standing > 0 else 1.0
 
 
 def heading(tracker: SequenceTracker, frame: FrameState) -> None:

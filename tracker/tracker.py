@@ -55,6 +55,9 @@ Progress = Callable[[str, int], None]
 BOUT_MAX_GAP_S = 0.5
 #: Bouts shorter than this are not measured (a step and a half at 90 steps/min).
 BOUT_MIN_S = 1.0
+#: Faster than this between two tracked frames (plus the slack), the root leapt: not walking.
+BOUT_MAX_SPEED_MPS = 3.0
+BOUT_LEAP_SLACK_M = 0.15
 
 
 @dataclass(frozen=True)
@@ -113,15 +116,26 @@ class TrackResult:
 def measure_bouts(
     points: dict[str, NDArray[np.float64]], weights: NDArray[np.float64], fps: float
 ) -> list[Bout]:
-    """Runs of tracked frames (NaN where untracked) split by gaps over `BOUT_MAX_GAP_S`, of at
-    least `BOUT_MIN_S`, each measured by `gait.analyze_gait` weighed by ``weights``.
+    """Runs of tracked frames (NaN where untracked) split by gaps over `BOUT_MAX_GAP_S` and by
+    leaps of the root faster than `BOUT_MAX_SPEED_MPS`, of at least `BOUT_MIN_S`, each
+    measured by `gait.analyze_gait` weighed by ``weights``.
 
     ``points`` (T, 3) per joint are sampled at the uniform rate ``fps``.
     """
     from gaitwatch.tracker.gait import analyze_gait
 
-    tracked = np.flatnonzero(np.isfinite(points["sacrum"][:, 0])).tolist()
-    runs = find_runs(tracked, max_gap=int(BOUT_MAX_GAP_S * fps), min_length=int(BOUT_MIN_S * fps))
+    sacrum = points["sacrum"]
+    tracked = np.flatnonzero(np.isfinite(sacrum[:, 0]))
+    # the estimate leaping faster than anyone walks is another thing tracked, or a lost
+    # person found again elsewhere: the bout ends there
+    leap = np.hypot(*(np.diff(sacrum[tracked, :2], axis=0).T)) > (
+        BOUT_MAX_SPEED_MPS * np.diff(tracked) / fps + BOUT_LEAP_SLACK_M
+    )
+    runs = []
+    for piece in np.split(tracked, np.flatnonzero(leap) + 1):
+        runs += find_runs(
+            piece.tolist(), max_gap=int(BOUT_MAX_GAP_S * fps), min_length=int(BOUT_MIN_S * fps)
+        )
     out = []
     for first, last in runs:
         pts = {name: P[first : last + 1] for name, P in points.items()}
