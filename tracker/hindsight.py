@@ -18,34 +18,16 @@ off: backwards the person walks away from their heading, and the heading is
 settled by then.
 
 Where a frame's forward and backward estimates agree (every lower-body
-joint within `AGREE_M`), the mean of the two poses is kept instead. With no
-motion model each pass lags the fastest joints in its own direction of
-time: a knee that swings 12-15 degrees a frame is caught late forwards and
-early backwards. The backward estimates alone moved the opening's toe-offs
-6 ms earlier, and double support read 1.3 points lower (within 5 points of
-the mocap's own on 56 of 72 runs, forward alone 61); with the mean, 62.
-
-Over six mocap trials seen side-on (a 0.5 degree / 10 mm calibration
-error, noise, a shadow), twelve seeds each, the lower-body error went from
-0.0713 to 0.0595 m, and the frames with the legs exchanged (the swapped
-labelling fits better) from 7.5 % to 2.7 %; with two views, six seeds, 0.0489 to
-0.0451 m. Re-tracking 15 frames gave 0.064 m on six seeds, 20 gave 0.063,
-30 0.061 and 45 or the whole walk about 0.063 (before the blend). The cost
-is up to ``retrack_frames`` more tracked frames per stretch: on the 46
-frames of `gaitwatch bench`'s walk, 9194 -> 14148 likelihoods a frame. A
-backward pass of 27 particles instead of 81 left the joint error as it was
-(side 0.0605 m, two views 0.0455 m) but not the events: double support
-within 5 points on 58 of 72 runs instead of 62, and a cadence off by 3.6
-steps/min; so the copy keeps M.
+joint within `AGREE_M`), the mean of the two poses is kept instead: with no
+motion model each pass lags the fastest joints in its own direction of time
+(a knee that swings 12-15 degrees a frame is caught late forwards and early
+backwards). What the pass and the blend measured is in
+``docs/tracker-decisions.md``.
 
 The masks held meanwhile stay in memory (`HeldFrame`, bit-packed), like
 every other image here.
 
-Recommended use::
-
-    tracker = SequenceTracker(cameras, height_m=1.72)
-    for est in track_frames(tracker, frames):   # one FrameEstimate | None per frame
-        ...
+`gaitwatch.tracker.Tracker` runs this pass; callers use the door.
 """
 
 from __future__ import annotations

@@ -86,10 +86,7 @@ DEFAULT_NOISE: dict[str, float] = {
 # several cameras the silhouettes outweigh the pull. The hips' mean is 2
 # degrees of adduction: the stance hip is adducted through most of stance
 # (Perry & Burnfield 2010, ch. 7), so the feet land near the line of
-# progression. At 2 degrees of abduction the model's feet landed wide: step
-# width on 72 tracked mocap runs read +0.072 m (one view) and +0.064 m (two)
-# against the mocap's 0.104 m; with adduction -0.007 and +0.022 m, the joint
-# error unchanged (0.080 / 0.049 m).
+# progression (docs/tracker-decisions.md).
 DEFAULT_PRIOR: dict[str, tuple[float, float]] = {
     "pelvis_obliquity": (0.0, 0.2),
     "trunk_lateral": (0.0, 0.2),
