@@ -28,6 +28,17 @@ or image is written anywhere. ``scripts/compare_reference.py`` scores an
 
 MediaPipe's left/right are the person's own, as guessed by a network that
 often flips them in a side view; the comparison is swap-tolerant for that.
+
+The real videos of ``../shared/data`` (issue 16)::
+
+    /tmp/mpvenv/bin/python scripts/mediapipe_reference.py \
+        ../shared/data/video-sideview-walk-sarwesh/sarwesh.mp4 --out /tmp/mp_sarwesh.json
+    # the whole frame gives the jumper on the box; the walker is below row 480
+    /tmp/mpvenv/bin/python scripts/mediapipe_reference.py \
+        ../shared/data/video-sports2d-demo/demo.mp4 --roi 0,480,1768,994 --out /tmp/mp_demo.json
+
+The first finds a pose on all 135 frames; the second finds the walking woman
+on frames 54-200 and the runner from frame 203 (compare with ``--frames 54-200``).
 """
 
 from __future__ import annotations
