@@ -2,8 +2,9 @@
 
 The same equations as `BodyModel.reference_frames` (plain numpy, kept as
 the reference the tests compare against), written per particle with 3x3
-matrices so the 6561 particles of a frame cost a few milliseconds on one
-thread instead of the tens of milliseconds of batched numpy products.
+matrices: 0.61 us a particle on one thread, 4 ms for the 6561 particles of a
+frame (`NUMBA_NUM_THREADS=1 scripts/profile_kernel.py`, "fk"), instead of the
+tens of milliseconds of batched numpy products.
 
 Point order of the output: `EXTENDED_POINTS`, the 19 `JOINTS` followed by
 the extra flesh points (trunk cone ends, hands).

@@ -22,9 +22,14 @@ passes (the rows' spans in a branch-free loop that the compiler vectorises,
 then their bits) and counts with the popcnt instruction, particle after
 particle in one scratch buffer whose drawn rows it clears as it counts. It
 runs on both cores only for batches large enough to pay for waking the
-second thread (`PARALLEL_MIN`): on a shared two-core machine each parallel
-call waits for both threads to be scheduled, which cost 20 ms a call at a
-load of 15 (`scripts/profile_kernel.py --calls`).
+second thread (`PARALLEL_MIN`: the IPF layer's 6561 particles and the initial
+grid, not the refinement's 972 or the searches' few): on a shared two-core
+machine a parallel call waits for both threads to be scheduled, and a call
+of 12 particles took a median 10.7 ms in parallel against 0.044 ms on one
+thread at a load average of 16 (`scripts/profile_kernel.py --calls`). On
+one thread the fused kernel took 3.32 us a particle against the plain
+path's 4.62 us on the bench walk's particles (`NUMBA_NUM_THREADS=1
+scripts/profile_kernel.py`, medians of 9 alternating rounds).
 
 `project_capsule_points` + `overlap_counts` is the plain path, a row at a
 time: it gives the same counts bit for bit (tests compare them on random
