@@ -295,12 +295,26 @@ def warm_up_tracker(ctx: WorkerContext) -> Any:
 
 
 def _worker_main(conn: Connection, ctx: WorkerContext, episode_fn: EpisodeFn) -> None:
-    """The worker process: one episode at a time until told to stop (None) or the pipe closes."""
+    """The worker process: one episode at a time until told to stop (None) or the pipe closes,
+    or at once, even mid-episode, when the daemon's process is gone."""
+    import os
     import signal
 
     # SIGINT/SIGTERM go to the whole process group; the main process decides when workers stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    parent = mp.parent_process()
+    if parent is not None:
+        # Outside systemd nothing reaps a killed daemon's workers, and one mid-episode would
+        # track on for a minute: multiprocessing's parent sentinel closes when the parent
+        # process dies, whichever thread started this worker (PR_SET_PDEATHSIG would fire
+        # when that thread ends).
+        def _exit_with_parent(sentinel: int = parent.sentinel) -> None:
+            wait([sentinel])
+            os.write(2, b"gaitwatch worker: the daemon process is gone; this worker exits\n")
+            os._exit(1)
+
+        threading.Thread(target=_exit_with_parent, name="parent-watch", daemon=True).start()
     logging.basicConfig(
         level=ctx.log_level, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
     )

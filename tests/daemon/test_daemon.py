@@ -9,6 +9,7 @@ database holds no blob).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -302,3 +303,82 @@ def test_two_synchronised_cameras_are_paired_and_tracked_together(tmp_path: Path
     assert len(rows) == 1 and rows[0][1] == "measured" and rows[0][2] > 0, rows
     (name,) = _rows(state / "g.db", "SELECT name FROM cameras")[0]
     assert name == "front"  # an episode of several cameras is filed under the first
+
+
+def _cpu_ticks(pid: int) -> int | None:
+    """utime + stime of a live process, None once it is gone (or a zombie)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    if fields[0] in ("Z", "X"):
+        return None
+    return int(fields[11]) + int(fields[12])
+
+
+def test_daemon_sigkilled_mid_episode_leaves_no_worker_and_its_walk_interrupted(
+    scenes: Path, tmp_path: Path
+) -> None:
+    import re
+    import threading
+
+    # the paper's particle set: the worker is surely still tracking when the daemon dies
+    cfg = _config(tmp_path, scenes)
+    cfg.write_text(cfg.read_text().replace("[api]\n", "[api]\nenabled = false\n"))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gaitwatch.daemon", "run", "--config", str(cfg)],
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    log: list[str] = []
+    assert proc.stderr is not None
+    reader = threading.Thread(target=lambda: log.extend(proc.stderr or []), daemon=True)
+    reader.start()
+    db = tmp_path / "state" / "gaitwatch.db"
+    pids: list[int] = []
+    try:
+        deadline = time.monotonic() + 180
+        busy = False
+        while not busy and time.monotonic() < deadline and proc.poll() is None:
+            text = "".join(log)
+            pids = [int(p) for p in re.findall(r"worker \d+ started \(pid (\d+)\)", text)]
+            queued = "gaitwatch started" in text and _rows(db, "SELECT status FROM episodes") == [
+                ("processing",)
+            ]
+            if pids and queued and "tracker warmed up" in text:
+                before = _cpu_ticks(pids[0]) or 0
+                time.sleep(0.5)  # a busy worker spends CPU time; an idle one waits on its pipe
+                # 5 of 50 ticks (at 100 Hz): a shared two-core box gives a busy worker ~15
+                busy = (_cpu_ticks(pids[0]) or 0) - before >= 5
+            else:
+                time.sleep(0.1)
+        assert busy, "no worker was measuring the walk:\n" + "".join(log)
+        proc.kill()
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 5.0
+        while any(_cpu_ticks(p) is not None for p in pids) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = [p for p in pids if _cpu_ticks(p) is not None]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for p in pids:  # never leave a worker behind, whatever the test found
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(p, signal.SIGKILL)
+    assert left == [], f"worker(s) {left} outlived the daemon by 5 s"
+    assert _rows(db, "PRAGMA integrity_check") == [("ok",)]
+    assert _rows(db, "SELECT status, reason FROM episodes") == [
+        ("processing", "queued for measurement")
+    ]
+    # the next start: the walk that was being measured is interrupted, not absent
+    cfg.write_text(cfg.read_text().replace("walk.avi", "empty.avi"))
+    daemon = Daemon(load_config(cfg))
+    daemon.start()
+    try:
+        assert daemon.wait_idle(120), daemon.health()
+    finally:
+        daemon.stop()
+    assert _rows(db, "SELECT status, reason FROM episodes") == [
+        ("interrupted", "the daemon stopped before it was measured")
+    ]
