@@ -53,6 +53,11 @@ class TrackerConfig:
     init_refine_iterations: int = 10  # IPF iterations on the first frame after the grid search
     init_noise_scale: float = 3.0  # wider noise on R during those iterations
     init_wait_frames: int = 3  # frames the initial search waits for a whole silhouette
+    # One view: a person lost this many frames ago or fewer is searched for at their
+    # last depth; otherwise a floor point this far from the apparent height's depth
+    # gives way to it (a silhouette that lost its feet puts the floor point metres off).
+    reinit_memory_frames: int = 30
+    init_depth_disagree_m: float = 0.5
     # depth_cue: one view hardly shows depth; pull the root this fraction of the
     # way per frame toward the depth the silhouette's cues give.
     depth_gain: float = 0.3

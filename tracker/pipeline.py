@@ -30,7 +30,13 @@ from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.build import BuildEstimate
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.config import FrameEstimate, TrackerConfig
-from gaitwatch.tracker.geometry import body_origin, silhouette_columns, touches_border
+from gaitwatch.tracker.geometry import (
+    apparent_height_depth,
+    body_origin,
+    floor_direction,
+    silhouette_columns,
+    touches_border,
+)
 from gaitwatch.tracker.ipf import IntervalParticleFilter, initial_grid
 from gaitwatch.tracker.joints import JOINTS
 from gaitwatch.tracker.likelihood import FrameObservation, mask_box
@@ -67,6 +73,8 @@ class SequenceTracker:
         #: per camera, the depths its cues gave over the last frames (`stages.depth_cue`)
         self.depth_seen: dict[int, deque[float]] = {}
         self.lost = True
+        self._last_root: NDArray[np.float64] | None = None  # of the last tracked frame
+        self._frames_lost = 0  # frames since then
         self.likelihood_evaluations = 0
         #: seconds spent in each stage (and "initialise", "observe"), for the benchmark
         self.stage_seconds: dict[str, float] = {}
@@ -112,6 +120,33 @@ class SequenceTracker:
         back.lost = False
         return back
 
+    def _start_origin(
+        self, masks: list[NDArray[np.bool_]], origin: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Where the initial search starts. Several cameras: the floor point under the person.
+
+        One camera sees the floor point's depth poorly (the silhouette's lowest row
+        is its only clue, and a real clip's silhouette can lose its feet): a person
+        lost within the last `reinit_memory_frames` frames is searched for at their
+        last depth, and otherwise at the depth the apparent height gives when the
+        floor point is more than `init_depth_disagree_m` from it.
+        """
+        if len(self.cameras) != 1:
+            return origin
+        cam, mask = self.cameras[0], masks[0]
+        direction = floor_direction(cam)
+        if direction is None:
+            return origin
+        axis = direction[0]
+        if self._last_root is not None and self._frames_lost <= self.config.reinit_memory_frames:
+            return origin + float(np.dot(self._last_root[:2] - origin, axis)) * axis
+        at = np.array([origin[0], origin[1], 0.5 * self.model.height_m])
+        height = self.config.apparent_height * self.model.height_m
+        d = apparent_height_depth(cam, mask, at, height, self.model.shape.hip_half_width)
+        if d is not None and abs(d) > self.config.init_depth_disagree_m:
+            return origin + d * axis
+        return origin
+
     def _initialise(self, obs: FrameObservation, origin: NDArray[np.float64]) -> None:
         Q0 = initial_grid(self.model, origin)
         self.ipf.initialise(Q0, self.weigh(obs, Q0))
@@ -147,6 +182,7 @@ class SequenceTracker:
         if len(masks) != len(self.cameras):
             raise ValueError(f"{len(masks)} masks for {len(self.cameras)} cameras")
         t = time.perf_counter()
+        self._frames_lost += 1  # set back to 0 once this frame is tracked
         masks = [np.asarray(m, dtype=bool) for m in masks]
         if max(int(m.sum()) for m in masks) < self.config.min_person_px:
             self.lost = True
@@ -166,7 +202,7 @@ class SequenceTracker:
             self._waited = 0
             self.path.clear()
             self.depth_seen.clear()
-            self._initialise(obs, origin)
+            self._initialise(obs, self._start_origin(masks, origin))
             self.lost = False
             t = self._timed("initialise", t)
             stages = [(n, s) for n, s in self._stages if n == "build"]
@@ -178,6 +214,8 @@ class SequenceTracker:
                 t = self._timed(name, t)
         self.previous_columns = columns
         self.path.append(self.ipf.estimate[:2].copy())
+        self._last_root = self.ipf.estimate[:3].copy()
+        self._frames_lost = 0
         q = self.ipf.estimate.copy()
         P = self.model.points(q)[0]
         overlap = float(obs.overlap(self.model, q[None, :])[0])
