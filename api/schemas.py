@@ -116,11 +116,21 @@ class EpisodePage(BaseModel):
 
 
 class CameraHealth(BaseModel):
+    """One camera: its state and what it lost (counts only)."""
+
     model_config = ConfigDict(extra="ignore")
 
     name: str
     state: Literal["running", "reconnecting", "ended", "error"]
     fps: float | None = None
+    frames: int = Field(default=0, description="frames delivered")
+    dropped: int = Field(default=0, description="frames dropped because the pipeline lagged")
+    corrupt: int = Field(default=0, description="frames undecodable or of the wrong size")
+    truncated: int = Field(
+        default=0, description="frames a file announced that could not be read at its end"
+    )
+    reconnects: int = 0
+    error: str | None = Field(default=None, description="the last problem, in words")
 
 
 class Health(BaseModel):
@@ -135,6 +145,10 @@ class Health(BaseModel):
     workers: int
     problems: list[str] = Field(
         default_factory=list, description="why the status is degraded, one sentence each"
+    )
+    frames_processed: int = Field(default=0, description="frame sets segmented")
+    frames_unpaired: int = Field(
+        default=0, description="frames dropped for want of the other cameras' at the same time"
     )
 
 

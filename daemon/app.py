@@ -109,6 +109,7 @@ class Daemon:
         self.detector: EpisodeDetector | None = None
         self._threads: list[threading.Thread] = []
         self._pipeline_done = threading.Event()
+        self.pairer: FramePairer | None = None
         self._flushed = False
         self._stopped = False
         self.episodes_seen = 0
@@ -252,7 +253,7 @@ class Daemon:
 
     def _pipeline_loop(self) -> None:
         assert self.detector is not None
-        pairer = FramePairer(self.queues, tolerance=self._pair_tolerance())
+        pairer = self.pairer = FramePairer(self.queues, tolerance=self._pair_tolerance())
         while not self.stop_event.is_set():
             frames = pairer.next(timeout=0.1)
             if frames is None:
@@ -375,6 +376,9 @@ class Daemon:
                 out.append("the database writer thread stopped")
         if any(t.name == "pipeline" and not t.is_alive() for t in self._threads):
             out.append("the pipeline thread stopped")
+        for c in self.captures:
+            if c.state == ENDED and c.stats.truncated:
+                out.append(f"camera {c.camera_name}: {c.stats.last_error}")
         return out
 
     def health(self) -> dict[str, Any]:
@@ -404,6 +408,8 @@ class Daemon:
             "worker_pool": pool,
             "episodes_seen": self.episodes_seen,
             "frames_processed": self.frames_processed,
+            # frames of one camera dropped for want of another's at the same time
+            "frames_unpaired": self.pairer.unpaired if self.pairer is not None else 0,
         }
 
     def status_line(self) -> str:

@@ -16,6 +16,13 @@ frame times keep increasing across passes and episodes and pairing stay right.
 
 Frames never leave the process: they are kept in memory only, segmented and
 forgotten.
+
+What goes wrong is said and counted (``/health``'s camera entries): frames dropped
+because the pipeline lagged (``dropped``), frames that did not decode or had the wrong
+size (``corrupt``), frames a file's header announced that could not be read at its end
+(``truncated``: the camera still ends, with the reason in ``error``), each logged at
+WARNING when first seen and then at most every `WARN_EVERY_S`; a source that cannot be
+opened is logged at ERROR (a file) or WARNING (a live camera, retried) with what to check.
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 logger = logging.getLogger(__name__)
+
+WARN_EVERY_S = 60.0  # repeated warnings of a count that keeps growing: at most this often
 
 # Camera states, as /health reports them (spec section 6), plus "starting".
 STARTING, RUNNING, RECONNECTING, ENDED, ERROR = (
@@ -75,6 +84,7 @@ class VideoSource(Protocol):
     def read(self) -> tuple[bool, NDArray[np.uint8] | None]: ...
     def fps(self) -> float | None: ...
     def remaining(self) -> bool: ...
+    def frames_left(self) -> int: ...
     def release(self) -> None: ...
 
 
@@ -113,11 +123,16 @@ class OpenCVSource:
 
     def remaining(self) -> bool:
         """For a file: whether frames are left after a failed read (a corrupt frame)."""
+        return self.frames_left() > 0
+
+    def frames_left(self) -> int:
+        """For a file: how many frames its header announces past the read position (0 for a
+        live source or when unknown)."""
         if self._cap is None or self.live:
-            return False
+            return 0
         pos = self._cap.get(cv2.CAP_PROP_POS_FRAMES)
         count = self._cap.get(cv2.CAP_PROP_FRAME_COUNT)
-        return count > 0 and pos < count - 1
+        return max(int(count - pos), 0) if count > 0 else 0
 
     def release(self) -> None:
         if self._cap is not None:
@@ -178,6 +193,7 @@ class CaptureStats:
 
     frames: int = 0
     corrupt: int = 0
+    truncated: int = 0  # frames a file announced that could not be read at its end
     reconnects: int = 0
     fps: float = 0.0
     last_error: str | None = None
@@ -236,6 +252,8 @@ class CameraCapture(threading.Thread):
         self.state = STARTING
         self.stats = CaptureStats()
         self._lock = threading.Lock()
+        self._said: dict[str, tuple[int, float]] = {}  # count -> (value, when) last warned
+        self._end_index = 0  # the frame after which a truncated file stopped decoding
 
     # -- public ------------------------------------------------------------------------------
 
@@ -252,6 +270,7 @@ class CameraCapture(threading.Thread):
                 "frames": self.stats.frames,
                 "dropped": self.queue.dropped,
                 "corrupt": self.stats.corrupt,
+                "truncated": self.stats.truncated,
                 "reconnects": self.stats.reconnects,
                 "error": self.stats.last_error,
                 **({"loops": self.loops} if self.loop else {}),
@@ -267,8 +286,18 @@ class CameraCapture(threading.Thread):
     def _set(self, state: str, error: str | None = None) -> None:
         with self._lock:
             if state != self.state:
-                logger.info(
-                    "camera %s: %s%s", self.camera_name, state, f" ({error})" if error else ""
+                # a camera that is down, or a file cut short, needs a person: not INFO
+                level = logging.INFO
+                if state == ERROR:
+                    level = logging.ERROR
+                elif state == RECONNECTING or (state == ENDED and error):
+                    level = logging.WARNING
+                logger.log(
+                    level,
+                    "camera %s: %s%s",
+                    self.camera_name,
+                    state,
+                    f" ({error})" if error else "",
                 )
             self.state = state
             if error is not None:
@@ -288,9 +317,17 @@ class CameraCapture(threading.Thread):
         while not self.stop_event.is_set():
             if not self.source.open():
                 if not self.source.live:
-                    self._set(ERROR, "cannot open the file (missing, unreadable or not a video)")
+                    self._set(
+                        ERROR,
+                        "cannot open the file (missing, unreadable or not a video): check the "
+                        f"path in this camera's [[cameras]] source = {self._where()}",
+                    )
                     return
-                self._set(RECONNECTING, "cannot open the source")
+                self._set(
+                    RECONNECTING,
+                    "cannot open the source, retried with back-off: check that the camera is "
+                    f"plugged in (or reachable) and this camera's source = {self._where()}",
+                )
                 if self.stop_event.wait(delay):
                     return
                 delay = min(self.backoff[1], delay * 2)
@@ -306,9 +343,10 @@ class CameraCapture(threading.Thread):
                         self.loops += 1
                     logger.debug("camera %s: end of file, pass %d", self.camera_name, self.loops)
                     continue  # reopened at the top; media time goes on from self._next_t
-                self._set(
-                    ENDED if outcome == "ended" else ERROR, None if outcome == "ended" else outcome
-                )
+                if outcome == "ended":
+                    self._set(ENDED, self._truncation())
+                else:
+                    self._set(ERROR, outcome)
                 return
             # a live source dropped: reopen with back-off, starting from the first delay
             self._set(RECONNECTING, "the source stopped delivering frames")
@@ -341,6 +379,12 @@ class CameraCapture(threading.Thread):
                     continue
                 if not self.source.live:
                     self._next_t = t0 + index / fps  # where a looping file's next pass begins
+                    left = self.source.frames_left()
+                    if left > 0 and got_any:
+                        # reads stopped with frames still announced: the file was cut short
+                        with self._lock:
+                            self.stats.truncated += left
+                            self._end_index = index - bad_run - 1
                     return "ended" if got_any else "the file holds no decodable frame"
                 return "read failed"
             if not self._valid(image):
@@ -372,6 +416,18 @@ class CameraCapture(threading.Thread):
                 wait=not self.source.live and not self.pace,
                 stop=self.stop_event,
             )
+            self._warn_growing(
+                "dropped",
+                self.queue.dropped,
+                "frame(s) dropped so far: the pipeline lags behind this camera and keeps the "
+                "newest frames; lower the camera's fps or resolution, or give the box more cores",
+            )
+            self._warn_growing(
+                "corrupt",
+                self.stats.corrupt,
+                "corrupt frame(s) so far (undecodable, or not the stream's size): check the "
+                "cable or the stream, or re-encode the file",
+            )
             with self._lock:
                 self.stats.frames += 1
                 if last_t is not None and t > last_t:
@@ -382,6 +438,27 @@ class CameraCapture(threading.Thread):
             last_t = t
             index += 1
         return "stopped"
+
+    def _where(self) -> str:
+        return repr(getattr(self.source, "source", "?"))
+
+    def _truncation(self) -> str | None:
+        """Why a file's end is not a clean end (None when it is)."""
+        if not self.stats.truncated:
+            return None
+        return (
+            f"truncated: the file stopped decoding after frame {self._end_index}, "
+            f"{self.stats.truncated} frame(s) before the end its header announces; a walk "
+            "there was cut short: check or re-copy the file"
+        )
+
+    def _warn_growing(self, what: str, value: int, text: str) -> None:
+        """Warn when a count first moves, then at most every `WARN_EVERY_S` while it grows."""
+        said, when = self._said.get(what, (0, -WARN_EVERY_S))
+        now = time.monotonic()
+        if value > said and now - when >= WARN_EVERY_S:
+            self._said[what] = (value, now)
+            logger.warning("camera %s: %d %s", self.camera_name, value, text)
 
     def _valid(self, image: NDArray[np.uint8]) -> bool:
         """A BGR uint8 frame of the stream's size (the first frame's, unless expected_size)."""

@@ -40,11 +40,18 @@ def test_health_is_open_and_reveals_no_gait_data(anonymous: httpx.Client, seeded
     assert body == {
         "status": "ok",
         "version": "0.1.0",
-        "cameras": [{"name": "hallway", "state": "running", "fps": 20.0}],
+        "cameras": [
+            {
+                "name": "hallway", "state": "running", "fps": 20.0, "frames": 0, "dropped": 0,
+                "corrupt": 0, "truncated": 0, "reconnects": 0, "error": None,
+            }
+        ],
         "queue_depth": 1,
         "workers": 2,
         "problems": [],
-    }
+        "frames_processed": 0,
+        "frames_unpaired": 0,
+    }  # fmt: skip
     assert not any(key in response.text for key in GAIT_KEYS)
 
 

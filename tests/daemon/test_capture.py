@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from pathlib import Path
@@ -312,3 +313,60 @@ def test_loop_is_refused_on_a_live_source() -> None:
         CameraCapture(
             0, "door", OpenCVSource("rtsp://127.0.0.1:8554/cam"), FrameQueue(2), loop=True
         )
+
+
+def test_truncated_file_ends_with_a_warning_and_counts_what_is_missing(
+    walk_video: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    data = walk_video.read_bytes()
+    cut = tmp_path / "cut.avi"
+    cut.write_bytes(data[: len(data) // 2])  # a copy that stopped halfway
+    q = FrameQueue(64)
+    cap = CameraCapture(0, "hall", OpenCVSource(str(cut)), q, pace=False)
+    with caplog.at_level(logging.INFO, logger="gaitwatch.daemon.capture"):
+        frames = _drain(cap, q)
+    st = cap.status()
+    assert st["state"] == ENDED and len(frames) == st["frames"] == 22
+    assert st["truncated"] == 40 - 22  # the header announces 40 frames
+    assert "truncated" in st["error"] and "after frame 21" in st["error"]
+    (warning,) = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert "truncated" in warning.getMessage() and "re-copy the file" in warning.getMessage()
+    # the whole file ends cleanly: nothing truncated, nothing said
+    q2 = FrameQueue(64)
+    whole = CameraCapture(0, "hall", OpenCVSource(str(walk_video)), q2, pace=False)
+    _drain(whole, q2)
+    assert whole.status()["truncated"] == 0 and whole.status()["error"] is None
+
+
+def test_corrupt_and_dropped_frames_are_warned_once_not_per_frame(
+    walk_video: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    data = bytearray(walk_video.read_bytes())
+    starts = [i for i in range(len(data) - 1) if data[i] == 0xFF and data[i + 1] == 0xD8]
+    for k in (5, 20, 30):
+        data[starts[k] : starts[k] + 700] = bytes(700)
+    bad = tmp_path / "corrupt.avi"
+    bad.write_bytes(bytes(data))
+    q = FrameQueue(3)
+    cap = CameraCapture(0, "hall", OpenCVSource(str(bad)), q, pace=True)  # nobody reads
+    with caplog.at_level(logging.WARNING, logger="gaitwatch.daemon.capture"):
+        cap.start()
+        cap.join(20)
+    st = cap.status()
+    assert st["corrupt"] == 3 and st["dropped"] == 37 - 3
+    said = [r.getMessage() for r in caplog.records]
+    assert len([m for m in said if "corrupt frame(s)" in m]) == 1
+    assert len([m for m in said if "dropped so far" in m]) == 1
+    assert "1 frame(s) dropped so far" in next(m for m in said if "dropped so far" in m)
+
+
+def test_a_missing_file_is_logged_as_an_error_with_what_to_check(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    q = FrameQueue(4)
+    cap = CameraCapture(0, "hall", OpenCVSource(str(tmp_path / "nope.mp4")), q)
+    with caplog.at_level(logging.INFO, logger="gaitwatch.daemon.capture"):
+        _drain(cap, q)
+    (record,) = [r for r in caplog.records if "nope.mp4" in r.getMessage()]
+    assert record.levelno == logging.ERROR
+    assert "check the path" in record.getMessage() and "[[cameras]] source" in record.getMessage()

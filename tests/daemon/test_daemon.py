@@ -382,3 +382,27 @@ def test_daemon_sigkilled_mid_episode_leaves_no_worker_and_its_walk_interrupted(
     assert _rows(db, "SELECT status, reason FROM episodes") == [
         ("interrupted", "the daemon stopped before it was measured")
     ]
+
+
+def test_truncated_video_is_told_in_health_and_every_walk_seen_is_stored(
+    scenes: Path, tmp_path: Path
+) -> None:
+    data = (scenes / "walk.avi").read_bytes()
+    (tmp_path / "cut.avi").write_bytes(data[: len(data) * 3 // 4])  # a copy that stopped short
+    # an absolute path: `scenes / video` is that path, beside the scenes' calibration
+    cfg = _config(tmp_path, scenes, str(tmp_path / "cut.avi"), extra=FAST_TRACKER)
+    daemon = Daemon(load_config(cfg))
+    daemon.start()
+    try:
+        assert daemon.wait_idle(240), daemon.health()
+        health = httpx.get(f"{daemon.api.url}/health").json()
+        seen = daemon.episodes_seen
+    finally:
+        daemon.stop()
+    (camera,) = health["cameras"]
+    assert camera["state"] == "ended" and camera["truncated"] > 0
+    assert camera["frames"] + camera["truncated"] == 100  # 5 s at 20 fps announced
+    assert health["status"] == "degraded"
+    assert any("hallway" in p and "truncated" in p for p in health["problems"])
+    rows = _rows(tmp_path / "state" / "gaitwatch.db", "SELECT status FROM episodes")
+    assert len(rows) == seen and ("processing",) not in rows
