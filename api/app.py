@@ -19,7 +19,7 @@ ids 404.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from datetime import datetime, tzinfo
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
@@ -62,6 +62,42 @@ def _message(errors: list[dict[str, Any]]) -> str:
     return "; ".join(parts) or "invalid request"
 
 
+#: The Host names a loopback API answers to: a page whose DNS name was rebound to 127.0.0.1
+#: sends its own name, and is refused.
+LOOPBACK_HOSTS = frozenset({"127.0.0.1", "localhost", "::1"})
+
+
+def _host_name(value: str) -> str:
+    """The name of a Host header, without its port (``[::1]:8765`` -> ``::1``)."""
+    if value.startswith("["):
+        return value[1 : value.find("]")] if "]" in value else value
+    return value.rsplit(":", 1)[0] if value.count(":") == 1 else value
+
+
+class LoopbackHostOnly:
+    """Refuse (400) a request whose Host header is not one of ``allowed`` (DNS rebinding)."""
+
+    def __init__(self, app: Any, allowed: Collection[str]) -> None:
+        self.app = app
+        self.allowed = frozenset(h.lower() for h in allowed)
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] == "http":
+            host = dict(scope.get("headers") or []).get(b"host", b"").decode("latin-1")
+            if host and _host_name(host.lower()) not in self.allowed:
+                response = JSONResponse(
+                    status_code=400,
+                    content={
+                        "detail": f"Host {host!r} is not this API's: it answers to "
+                        f"{', '.join(sorted(self.allowed))} only; open it as "
+                        "http://127.0.0.1:<port>/ (or set [api] allow_remote = true)"
+                    },
+                )
+                await response(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
 async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
     errors = [{k: v for k, v in e.items() if k != "ctx" and k != "url"} for e in exc.errors()]
@@ -80,14 +116,23 @@ def create_app(
     baseline_weeks: int = 4,
     recent_days: int = 7,
     clock: Callable[[], datetime] | None = None,
+    allowed_hosts: Collection[str] | None = LOOPBACK_HOSTS,
 ) -> FastAPI:
-    """The REST API over ``database``, guarded by ``token``; see the module docstring."""
+    """The REST API over ``database``, guarded by ``token``; see the module docstring.
+
+    ``allowed_hosts``: the Host names answered (None: any, for ``[api] allow_remote``).
+    The OpenAPI schema is served behind the token; the interactive docs are off.
+    """
     if len(token) < 16:
         raise ValueError("the API token must have at least 16 characters; use load_or_create_token")
     app = FastAPI(
         title="gaitwatch",
         version=_version(),
         description="Gait parameters measured at home; JSON only, never an image.",
+        # the schema maps the API for whoever asks: behind the token; no docs pages
+        openapi_url=None,
+        docs_url=None,
+        redoc_url=None,
     )
     app.state.settings = ApiSettings(
         database=database,
@@ -114,4 +159,11 @@ def create_app(
     app.add_middleware(metrics.RequestCounter, counter=requests)
     app.include_router(metrics.router)
     mount_dashboard(app)
+
+    @app.get("/openapi.json", include_in_schema=False, dependencies=[Depends(require_token)])
+    def openapi_schema() -> JSONResponse:
+        return JSONResponse(app.openapi())
+
+    if allowed_hosts is not None:
+        app.add_middleware(LoopbackHostOnly, allowed=allowed_hosts)
     return app

@@ -198,12 +198,17 @@ class Daemon:
     def init_api(self) -> None:
         if not self.config.api.enabled:
             return
-        from gaitwatch.api.app import create_app
+        from gaitwatch.api.app import LOOPBACK_HOSTS, create_app
         from gaitwatch.api.server import ApiServer
 
         assert self.token is not None  # init_token ran
-        app = create_app(database=self.database, token=self.token, health=self.health)
         api = self.config.api
+        app = create_app(
+            database=self.database,
+            token=self.token,
+            health=self.health,
+            allowed_hosts=None if api.allow_remote else LOOPBACK_HOSTS,
+        )
         self.api = ApiServer(app, api.host, api.port, allow_remote=api.allow_remote)
 
     # -- start -------------------------------------------------------------------------------

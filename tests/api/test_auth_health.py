@@ -67,8 +67,13 @@ def test_health_degraded_when_the_daemon_cannot_say(
     assert response.json()["status"] == "degraded"
 
 
-def test_openapi_lists_every_route_and_no_binary(anonymous: httpx.Client) -> None:
-    response = anonymous.get("/openapi.json")
+def test_openapi_lists_every_route_and_no_binary(
+    anonymous: httpx.Client, client: httpx.Client
+) -> None:
+    assert anonymous.get("/openapi.json").status_code == 401  # the API's map: behind the token
+    for page in ("/docs", "/redoc"):
+        assert client.get(page).status_code == 404
+    response = client.get("/openapi.json")
     assert response.status_code == 200
     spec = response.json()
     assert set(spec["paths"]) == {
@@ -84,3 +89,16 @@ def test_openapi_lists_every_route_and_no_binary(anonymous: httpx.Client) -> Non
     }
     assert '"binary"' not in response.text and "image/" not in response.text
     assert spec["components"]["securitySchemes"]["HTTPBearer"]["scheme"] == "bearer"
+
+
+def test_a_host_that_is_not_loopback_is_refused(
+    client: httpx.Client, anonymous: httpx.Client
+) -> None:
+    # a page whose own name was rebound to 127.0.0.1 (DNS rebinding) sends that name
+    for host in ("evil.example", "evil.example:8765", "192.168.1.20:8765"):
+        refused = client.get("/api/v1/episodes", headers={"Host": host})
+        assert refused.status_code == 400 and "is not this API's" in refused.json()["detail"]
+        assert anonymous.get("/health", headers={"Host": host}).status_code == 400
+    port = client.base_url.port
+    for host in (f"127.0.0.1:{port}", f"localhost:{port}", "localhost", f"[::1]:{port}"):
+        assert client.get("/api/v1/episodes", headers={"Host": host}).status_code == 200

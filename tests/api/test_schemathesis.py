@@ -34,9 +34,13 @@ CONFIG = {
 
 
 @pytest.fixture(scope="module")
-def openapi(server: ApiServer) -> object:
+def openapi(server: ApiServer, seeded: Seeded) -> object:
     config = SchemathesisConfig.from_dict(CONFIG)
-    return schemathesis.openapi.from_url(f"{server.url}/openapi.json", config=config)
+    return schemathesis.openapi.from_url(
+        f"{server.url}/openapi.json",
+        config=config,
+        headers={"Authorization": f"Bearer {seeded.token}"},
+    )
 
 
 @pytest.mark.parametrize("mode", [GenerationMode.POSITIVE, GenerationMode.NEGATIVE])
