@@ -77,15 +77,36 @@ def has_floor_pose(cam: Camera) -> bool:
     return bool(np.any(cam.rvec) or np.any(cam.tvec))
 
 
-def save(path: Path, cameras: list[Camera]) -> None:
-    """Write ``cameras`` to ``path`` atomically (temporary file, then rename)."""
+def _toml_value(v: str | float | int | bool) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(v)
+
+
+def save(
+    path: Path,
+    cameras: list[Camera],
+    *,
+    comments: list[str] | None = None,
+    meta: dict[str, str | float | int | bool] | None = None,
+) -> None:
+    """Write ``cameras`` to ``path`` atomically (temporary file, then rename).
+
+    ``comments`` become header comment lines; ``meta`` a ``[metadata]`` table
+    after the cameras (which `parse_calibration` skips, as Pose2Sim's).
+    """
     missing = [c.table for c in cameras if not has_floor_pose(c)]
     head = ["# gaitwatch camera calibration (world: metres, z up, floor z = 0)"]
+    head += [f"# {line}" for line in comments or []]
     head += [
         f"# [{t}]: rotation/translation are placeholders; run `gaitwatch calibrate floor`"
         for t in missing
     ]
     text = "\n".join(head) + "\n\n" + format_calibration(cameras)
+    if meta:
+        text += "[metadata]\n" + "".join(f"{k} = {_toml_value(v)}\n" for k, v in meta.items())
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or Path("."))
     try:

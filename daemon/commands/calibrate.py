@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitwatch.daemon.calibrate import calibfile, check, floor, intrinsics
+from gaitwatch.daemon.calibrate import calibfile, check, floor, intrinsics, walker
 from gaitwatch.daemon.calibrate.board import (
     A4_MM,
     BoardDetector,
@@ -27,7 +27,7 @@ from gaitwatch.tracker.floor_level import TILT_WARN_DEG
 
 logger = logging.getLogger(__name__)
 
-HELP = "calibrate a camera: print a ChArUco board, intrinsics, floor pose, check"
+HELP = "calibrate a camera: ChArUco board, intrinsics, floor pose, check; or from a walker"
 
 EXIT_ERROR = 1
 EXIT_REFUSED = 3
@@ -40,6 +40,10 @@ steps:
   3. gaitwatch calibrate floor 0 --calib calib.toml --board 7x5:80:60
                                                         board flat on the floor (a larger one)
   4. gaitwatch calibrate check --calib calib.toml walk.mp4 --expect-height 1.72
+
+no board: gaitwatch calibrate walker walk.mp4 --height 1.72 [--focal PX | --hfov DEG]
+              --out calib.toml
+  floor pose (and focal length) from a person of known height walking through the view
 
 SOURCE is a video file, a camera index (0), a device (/dev/video0) or an
 rtsp:// / http:// URL; frames are used in memory only, never written.
@@ -135,6 +139,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--tolerance", type=float, default=0.05, help="allowed height error (0.05 m)")
     p.add_argument("--seconds", type=float, default=60.0, help="live source: look this long (60)")
     p.set_defaults(_step=_run_check)
+
+    p = sub.add_parser(
+        "walker", help="floor pose (and focal length) from a person of known height walking by"
+    )
+    p.add_argument("video", metavar="VIDEO", help="a video file of one person walking through")
+    p.add_argument("--height", required=True, type=float, metavar="M", help="their height, m")
+    lens = p.add_mutually_exclusive_group()
+    lens.add_argument("--focal", type=float, metavar="PX", help="known focal length, pixels")
+    lens.add_argument("--hfov", type=float, metavar="DEG", help="known horizontal field of view")
+    p.add_argument("--background", type=Path, metavar="IMG", help="image of the empty scene")
+    p.add_argument("--out", required=True, type=Path, help="calibration TOML to write")
+    p.add_argument("--name", help="camera name (default: the video's name)")
+    p.set_defaults(_step=_run_walker)
 
     p = sub.add_parser("convert", help="another tool's calibration (Qualisys .qca.txt) to TOML")
     p.add_argument("input", metavar="IN", type=Path, help="Pose2Sim TOML or Qualisys .qca.txt")
@@ -399,3 +416,24 @@ def _print_floor_line(floor: check.FloorLine, n_cameras: int) -> None:
             f"depths and step widths off: re-run `gaitwatch calibrate floor` with the board "
             f"flat on the floor"
         )
+
+
+def _run_walker(args: argparse.Namespace) -> int:
+    if not 0.5 <= args.height <= 2.5:
+        raise ValueError(f"--height {args.height}: expected the walker's height in metres, 0.5-2.5")
+    background = walker.read_background(args.background) if args.background else None
+    cameras, report = walker.calibrate_from_video(
+        args.video, args.height, args.focal, args.hfov, background=background, name=args.name
+    )
+    comments = [
+        f"calibrated from a walker of {args.height:.2f} m in {args.video} "
+        f"(gaitwatch calibrate walker)",
+        report.text,
+    ]
+    calibfile.save(args.out, cameras, comments=comments, meta=walker.metadata(report, args.height))
+    print(report.text)
+    s = check.summarize(cameras[0])
+    for w in check.summary_warnings(s):
+        print(f"  warning: {w}")
+    print(f"wrote {args.out} [{cameras[0].table}] (world: floor z = 0, z up, x along the walk)")
+    return 0

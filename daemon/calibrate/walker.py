@@ -1,0 +1,184 @@
+"""`gaitwatch calibrate walker`: a camera's floor pose (and focal length) from a person walking.
+
+The video is decoded twice with OpenCV, in memory only: a first pass samples
+frames for the background, a second segments every frame and keeps, per
+frame, only the silhouette's head-top and foot pixels for
+`gaitwatch.tracker.walker_calibration`. The background is the image given
+with ``--background``, or else the per-pixel median of frames sampled over
+the whole clip, so a walker who is in view from the first frame is found too
+(the median shows the empty scene wherever the person does not stand still
+for half the clip).
+
+Recommended use (what `analyze` without a calibration calls)::
+
+    cameras, report = calibrate_from_video(Path("walk.mp4"), 1.72)
+    print(report.text)
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from gaitwatch.daemon.calibrate.frames import FrameSource, SourceError
+from gaitwatch.daemon.calibrate.intrinsics import CalibrationRefused
+from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.silhouette import SegmentationParams, SilhouetteExtractor
+from gaitwatch.tracker.walker_calibration import WalkerCalibration, calibrate_walker
+
+logger = logging.getLogger(__name__)
+
+#: Frames sampled over the clip for its median background.
+BACKGROUND_SAMPLES = 31
+#: Segmentation width: a height is read off the silhouette's ends, so finer than the tracker's.
+WORK_WIDTH = 640
+
+
+class WalkerRefused(CalibrationRefused):
+    """The walk cannot calibrate the camera; the message says why and what to do."""
+
+
+@dataclass(frozen=True)
+class WalkerReport:
+    """What `calibrate_from_video` found and how.
+
+    Attributes
+    ----------
+    result : WalkerCalibration
+    frames_read : int
+        Frames decoded and segmented.
+    background : str
+        Where the background came from ("the clip's median of 31 frames", an image).
+    text : str
+        The result in words, as the command prints it.
+    """
+
+    result: WalkerCalibration
+    frames_read: int
+    background: str
+    text: str
+
+
+def clip_background(video: Path, samples: int = BACKGROUND_SAMPLES) -> NDArray[np.uint8]:
+    """The per-pixel median of ``samples`` frames spread over the whole clip (the empty scene).
+
+    Issue 16 adds a background-from-the-clip function to the tracker's
+    silhouettes; this local one serves the walker calibration until then.
+    """
+    with FrameSource(str(video)) as src:
+        count = src.info.count
+        step = max(1, count // samples) if count > 0 else 1
+        picked = [frame for _, frame in src.frames(step=step, max_frames=samples)]
+    if not picked:
+        raise SourceError(f"{video}: no frame could be read")
+    return np.median(np.stack(picked), axis=0).astype(np.uint8)
+
+
+def _masks(
+    video: Path,
+    background: NDArray[np.uint8],
+    progress: Callable[[int], None] | None,
+    counter: list[int],
+) -> Iterator[NDArray[np.bool_]]:
+    ext = SilhouetteExtractor(SegmentationParams(work_width=WORK_WIDTH), background=background)
+    with FrameSource(str(video)) as src:
+        for n, (_, frame) in enumerate(src.frames()):
+            counter[0] = n + 1
+            if progress is not None:
+                progress(n)
+            yield ext.apply(frame)
+
+
+def describe(res: WalkerCalibration) -> str:
+    """The result in words: camera 1.21 m above the floor, tilted 3.4 degrees down, ..."""
+    s = res.sigma
+    focal = (
+        f"focal {res.focal_px:.0f} px (given)"
+        if res.focal_given
+        else f"focal {res.focal_px:.0f} px (+-{100 * s['focal_px'] / res.focal_px:.1f} %)"
+    )
+    way = "down" if res.pitch_deg >= 0 else "up"
+    return (
+        f"camera {res.height_m:.2f} m above the floor (+-{100 * s['height_m']:.1f} cm), "
+        f"tilted {abs(res.pitch_deg):.1f} degrees {way} (+-{s['pitch_deg']:.1f}), "
+        f"roll {res.roll_deg + 0.0:.1f} degrees (+-{s['roll_deg']:.1f}), {focal}; "
+        f"from {res.frames_used} frames, the walk {res.walk_angle_deg:.0f} degrees from the "
+        f"image plane, head tops fitted to {res.residual_px:.1f} px (median)"
+    )
+
+
+def calibrate_from_video(
+    video_path: Path | str,
+    height_m: float,
+    focal_px: float | None = None,
+    hfov_deg: float | None = None,
+    *,
+    background: NDArray[np.uint8] | None = None,
+    name: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[list[Camera], WalkerReport]:
+    """Calibrate the camera of one video from the person walking through it.
+
+    Returns the one camera (world: floor z = 0, z up, x along the walk) and
+    the report. Raises `WalkerRefused` when the walk cannot calibrate,
+    `SourceError` for a video OpenCV cannot read, ValueError for bad numbers.
+    """
+    video = Path(video_path)
+    if not video.is_file():
+        raise SourceError(f"{video}: no such video file")
+    if background is None:
+        bg = clip_background(video)
+        where = f"the clip's median of {BACKGROUND_SAMPLES} frames"
+    else:
+        bg = background
+        where = "the background image given"
+    size = (int(bg.shape[1]), int(bg.shape[0]))
+    counter = [0]
+    res = calibrate_walker(
+        _masks(video, bg, progress, counter),
+        size,
+        height_m,
+        focal_px=focal_px,
+        hfov_deg=hfov_deg,
+        name=name or video.stem,
+    )
+    if res.refusal is not None or res.camera is None:
+        raise WalkerRefused(f"{video}: {res.refusal}")
+    text = describe(res)
+    logger.info("%s: %s", video, text)
+    return [res.camera], WalkerReport(res, counter[0], where, text)
+
+
+def read_background(path: Path) -> NDArray[np.uint8]:
+    """A background image file (the empty scene, same camera and resolution)."""
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise SourceError(f"{path}: cannot read this image (missing, or not PNG/JPEG)")
+    return np.asarray(img, np.uint8)
+
+
+def metadata(report: WalkerReport, height_m: float) -> dict[str, float | int | str | bool]:
+    """The [metadata] table written beside the camera: how it was found and how sure."""
+    r = report.result
+    return {
+        "calibrated_by": "gaitwatch calibrate walker",
+        "walker_height_m": float(height_m),
+        "camera_height_m": round(r.height_m, 4),
+        "camera_height_sigma_m": round(r.sigma["height_m"], 4),
+        "tilt_deg": round(r.pitch_deg, 3),
+        "tilt_sigma_deg": round(r.sigma["pitch_deg"], 3),
+        "roll_deg": round(r.roll_deg, 3),
+        "roll_sigma_deg": round(r.sigma["roll_deg"], 3),
+        "focal_px": round(r.focal_px, 2),
+        "focal_sigma_px": round(r.sigma["focal_px"], 2),
+        "focal_given": bool(r.focal_given),
+        "frames_used": int(r.frames_used),
+        "residual_px": round(r.residual_px, 2),
+        "background": report.background,
+    }

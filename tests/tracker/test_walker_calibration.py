@@ -1,0 +1,155 @@
+"""Calibration from a walker: accuracy on rendered walks with a known camera, and the refusals."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from gaitwatch.synth.normative_walk import simulate_walk
+from gaitwatch.synth.scene import render_scene
+from gaitwatch.synth.scene_setups import look_at
+from gaitwatch.tracker.camera import Camera
+from gaitwatch.tracker.walker_calibration import (
+    calibrate_walker,
+    pose_angles,
+    silhouette_outlines,
+)
+
+
+def walk_masks(
+    *,
+    cam_h: float = 1.2,
+    tilt_deg: float = 6.0,
+    roll_deg: float = 0.0,
+    distance_m: float = 3.4,
+    focal_px: float = 300.0,
+    heading_deg: float = 0.0,
+    size: tuple[int, int] = (320, 240),
+    seconds: float = 4.0,
+    fps: float = 15.0,
+    seed: int = 0,
+) -> tuple[list[np.ndarray], Camera]:
+    """The renderer's own masks of the normative walk (1.72 m) through a camera aimed at +y."""
+    rng = np.random.default_rng(seed)
+    pos = np.array([0.0, -distance_m, cam_h])
+    cam = look_at(
+        pos, pos + [0.0, 1.0, -np.tan(np.radians(tilt_deg))], size=size, focal_px=focal_px,
+        dist=(0.0, 0.0, 0.0, 0.0),
+    )  # fmt: skip
+    c, s = np.cos(np.radians(roll_deg)), np.sin(np.radians(roll_deg))
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ cam.R
+    cam = Camera("t", size, cam.K, cam.dist, cv2.Rodrigues(R)[0].ravel(), -R @ pos, "cam_1")
+    hd = np.radians(heading_deg)
+    length = 1.2 * seconds
+    walk = simulate_walk(
+        seconds, fps, speed_mps=1.2, heading_rad=hd, rng=rng,
+        start_xy=(-0.5 * length * np.cos(hd), -0.5 * length * np.sin(hd)),
+    )  # fmt: skip
+    scene = render_scene(walk.points, [cam], rng=rng, lead_in_frames=0, noise_sigma=0.0)
+    return list(scene.masks[0]), cam
+
+
+@pytest.fixture(scope="module")
+def side_walk() -> tuple[list[np.ndarray], Camera]:
+    return walk_masks(roll_deg=1.0)
+
+
+def test_side_view_with_known_focal_finds_height_tilt_and_roll(side_walk) -> None:
+    masks, cam = side_walk
+    res = calibrate_walker(masks, cam.size, 1.72, focal_px=300.0, bootstrap=6)
+    assert res.refusal is None and res.camera is not None
+    tilt, roll = pose_angles(cam)
+    assert abs(res.height_m - 1.2) < 0.05
+    assert abs(res.pitch_deg - tilt) < 1.5
+    assert abs(res.roll_deg - roll) < 1.0
+    assert res.focal_given and res.focal_px == pytest.approx(300.0)
+    assert set(res.sigma) == {"height_m", "pitch_deg", "roll_deg", "focal_px"}
+    assert 0.0 < res.sigma["height_m"] < 0.2
+    # the spec's frame: floor z = 0, x along the walk (+x here), the camera on the walk's right
+    assert res.camera.center[2] == pytest.approx(res.height_m)
+    assert res.camera.R[0] @ [1.0, 0.0, 0.0] > 0.95  # image x runs along the walk
+    assert abs(res.camera.center[0]) < 0.3 and res.camera.center[1] < -2.5
+    assert res.walk_angle_deg < 10.0
+
+
+def test_the_same_walk_gives_the_same_camera(side_walk) -> None:
+    masks, cam = side_walk
+    a = calibrate_walker(masks, cam.size, 1.72, focal_px=300.0, bootstrap=3)
+    b = calibrate_walker(iter(masks), cam.size, 1.72, focal_px=300.0, bootstrap=3)
+    assert a.camera is not None and b.camera is not None
+    np.testing.assert_array_equal(a.camera.tvec, b.camera.tvec)
+    assert a.sigma == b.sigma
+
+
+def test_a_stated_height_2_cm_off_moves_the_camera_height_by_its_share(side_walk) -> None:
+    masks, cam = side_walk
+    a = calibrate_walker(masks, cam.size, 1.72, focal_px=300.0, bootstrap=0)
+    b = calibrate_walker(masks, cam.size, 1.74, focal_px=300.0, bootstrap=0)
+    assert b.height_m / a.height_m == pytest.approx(1.74 / 1.72, abs=0.01)
+    assert b.pitch_deg == pytest.approx(a.pitch_deg, abs=0.3)
+
+
+def test_a_side_view_cannot_tell_the_focal_length(side_walk) -> None:
+    masks, cam = side_walk
+    res = calibrate_walker(masks, cam.size, 1.72, bootstrap=6)
+    assert res.camera is None
+    assert "focal length cannot be told" in res.refusal and "--hfov" in res.refusal
+
+
+def _blob(size: tuple[int, int], x: float, top: float, bottom: float) -> np.ndarray:
+    """A person-like ellipse from row ``top`` to ``bottom`` centred on column ``x``."""
+    w, h = size
+    m = np.zeros((h, w), np.uint8)
+    half = (bottom - top) / 2
+    cv2.ellipse(m, (round(x), round((top + bottom) / 2)), (max(2, round(half / 4)), round(half)),
+                0, 0, 360, 1, -1)  # fmt: skip
+    return m.astype(bool)
+
+
+def test_refuses_too_few_frames() -> None:
+    size = (320, 240)
+    masks = [_blob(size, 60 + 20 * i, 40, 200) for i in range(5)]
+    res = calibrate_walker(masks, size, 1.72, focal_px=300.0)
+    assert res.camera is None and "only 5 frames" in res.refusal
+
+
+def test_refuses_feet_cut_by_the_bottom_edge() -> None:
+    size = (320, 240)
+    masks = [_blob(size, 40 + 10 * i, 60, 260) for i in range(25)]
+    res = calibrate_walker(masks, size, 1.72, focal_px=300.0)
+    assert res.camera is None and "feet are cut by the bottom" in res.refusal
+
+
+def test_refuses_a_walk_straight_at_the_camera() -> None:
+    size = (320, 240)
+    masks = [_blob(size, 160, 90 - 2 * i, 150 + 3 * i) for i in range(25)]
+    res = calibrate_walker(masks, size, 1.72, focal_px=300.0)
+    assert res.camera is None and "straight at" in res.refusal
+
+
+def test_refuses_a_walk_too_short_to_tell() -> None:
+    size = (320, 240)
+    masks = [_blob(size, 150 + i, 40, 200) for i in range(25)]
+    res = calibrate_walker(masks, size, 1.72, focal_px=300.0)
+    assert res.camera is None and "too short" in res.refusal
+
+
+def test_bad_numbers_are_errors() -> None:
+    size = (320, 240)
+    masks = [_blob(size, 60 + 8 * i, 40, 200) for i in range(20)]
+    with pytest.raises(ValueError, match="0.5-2.5"):
+        calibrate_walker(masks, size, 3.0)
+    with pytest.raises(ValueError, match="not both"):
+        calibrate_walker(masks, size, 1.7, focal_px=300.0, hfov_deg=60.0)
+    with pytest.raises(ValueError, match="the image 640x480"):
+        calibrate_walker(masks, (640, 480), 1.7, focal_px=300.0)
+
+
+def test_outlines_skip_cut_frames_and_count_them() -> None:
+    size = (320, 240)
+    masks = [_blob(size, 160, 40, 200), _blob(size, 5, 40, 200), _blob(size, 160, -10, 200), None]
+    o = silhouette_outlines(masks, size)
+    assert list(o.frames) == [0] and (o.cut_side, o.cut_top, o.seen) == (1, 1, 3)
+    top = o.hulls[0][:, 1].min()
+    assert top == pytest.approx(39.5, abs=1.0)

@@ -1,0 +1,667 @@
+"""A camera's pose above the floor, and its focal length, from a person of known height walking.
+
+No board: the walker is the calibration object (Lv, Zhao & Nevatia, "Camera
+calibration from video of a walking human", IEEE PAMI 28(9), 2006;
+Krahnstoever & Mendonca, "Bayesian autocalibration for surveillance", ICCV
+2005). Each frame's silhouette gives a head-top pixel (its top) and a foot
+pixel (its bottom). The lines through them are images of vertical lines, so
+they meet at the vertical vanishing point V; with the principal point at the
+image centre and square pixels, V fixes the pitch and roll once the focal
+length f is known (world up in camera coordinates is ``K^-1 V``). The camera's
+height then follows from the person's height, and f from how their image
+shrinks with depth, which is why a walk parallel to the image plane cannot
+tell f (f and the depth scale together) and one straight at the camera
+cannot tell V (every line is the same line).
+
+Model of one frame (world: metres, z up, floor z = 0):
+
+- the person stands on floor point B; the head top is at ``B + k_top H e_z``
+  (`HEAD_TOP_FRACTION`: the walking head top is a little under standing
+  height);
+- the silhouette's lowest pixel is the floor point nearest the camera of the
+  two feet: ``B - delta n``, n the horizontal unit ray from the camera to B.
+  That point lies in the vertical plane through the camera and B, so it is on
+  the image of B's vertical line and V is untouched by it; ``delta`` grows as
+  the walk turns toward the camera (the leading toe, the trailing heel),
+  `near_edge_m`.
+
+B is the foot pixel's floor point moved back by delta, so the unknowns are
+f, pitch, roll and the camera height alone; least squares on the head-top
+reprojection (a robust loss: a raised arm, a segmentation slip) refines a
+start found by trying focal lengths over a grid. The spread of a block
+bootstrap over frames is the uncertainty; the height's includes the stated
+height's own.
+
+World frame of the result (spec section 2): z up, floor z = 0, x along the
+direction of travel, the origin on the walked line at the point nearest the
+camera.
+
+Recommended use::
+
+    from gaitwatch.tracker.walker_calibration import calibrate_walker
+    res = calibrate_walker(masks, (640, 480), height_m=1.72)
+    if res.refusal is None:
+        res.camera, res.height_m, res.sigma["height_m"]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from gaitwatch.tracker.camera import Camera
+
+Array = NDArray[np.float64]
+
+#: Median walking head-top height over standing height: 1.700 m for a 1.72 m
+#: walker (`scripts/eval_walker_calibration.py --model`, normative walk).
+HEAD_TOP_FRACTION = 0.988
+#: The lowest image point's distance nearer the camera than the body's vertical
+#: axis, over the height: seen side-on (walk across the view) and along the
+#: walk (`scripts/eval_walker_calibration.py --model`: 0.096 m side-on, 0.199 m
+#: at 60 degrees, for 1.72 m).
+NEAR_EDGE_ACROSS = 0.056
+NEAR_EDGE_ALONG = 0.125
+
+MIN_FRAMES = 12  # whole silhouettes needed; fewer is too few gait phases to average
+MIN_PERSON_PX = 40  # a silhouette shorter than this (rows) is too far to measure
+MIN_TRAVEL = 0.6  # image travel across the vertical, in person heights, below: too short
+MAX_FOCAL_REL_SIGMA = 0.03  # focal uncertainty above this: the walk cannot tell the focal length
+HFOV_GRID_DEG = (25.0, 120.0)  # focal lengths tried for the start, as horizontal fields of view
+
+
+@dataclass(frozen=True)
+class Outlines:
+    """What is kept of each whole silhouette: its convex hull and centroid, and the cut counts.
+
+    Attributes
+    ----------
+    hulls : list of (K, 2) ndarrays
+        Convex hull corners, pixel coordinates (x right, y down).
+    centroids : (N, 2) ndarray
+        Pixel centroid of each silhouette.
+    frames : (N,) int ndarray
+        Position of each in the masks given.
+    cut_top, cut_bottom, cut_side, seen : int
+        Frames with a person cut by the top, bottom or a side border; all frames with one.
+    """
+
+    hulls: list[Array]
+    centroids: Array
+    frames: NDArray[np.int64]
+    cut_top: int = 0
+    cut_bottom: int = 0
+    cut_side: int = 0
+    seen: int = 0
+
+
+@dataclass(frozen=True)
+class WalkerCalibration:
+    """What `calibrate_walker` found.
+
+    Attributes
+    ----------
+    camera : Camera or None
+        The camera in the floor frame; None when refused.
+    refusal : str or None
+        Why the walk cannot calibrate, with what to do instead.
+    height_m, pitch_deg, roll_deg, focal_px : float
+        Camera height above the floor, tilt below the horizontal, roll (the
+        image rows against the horizontal, `pose_angles`), focal length.
+    sigma : dict[str, float]
+        One standard deviation of each of those four, same keys.
+    focal_given : bool
+        The focal length was given, not estimated.
+    frames_used : int
+        Silhouettes that entered the fit.
+    residual_px : float
+        Median head-top reprojection error.
+    walk_angle_deg : float
+        Angle between the direction of travel and the image plane (0: across
+        the view, 90: straight at or away from the camera).
+    """
+
+    camera: Camera | None
+    refusal: str | None
+    height_m: float = float("nan")
+    pitch_deg: float = float("nan")
+    roll_deg: float = float("nan")
+    focal_px: float = float("nan")
+    sigma: dict[str, float] = field(default_factory=dict)
+    focal_given: bool = False
+    frames_used: int = 0
+    residual_px: float = float("nan")
+    walk_angle_deg: float = float("nan")
+
+
+# ---------------------------------------------------------------- silhouette ends
+
+
+def silhouette_outlines(
+    masks: Iterable[NDArray[np.bool_] | None], size: tuple[int, int] | None = None
+) -> Outlines:
+    """The convex hull and centroid of the largest blob of each mask.
+
+    A frame is dropped when it has no blob of `MIN_PERSON_PX` rows or when the
+    blob touches the image border (the person is cut); the counts of cut
+    frames say which border. Masks are read one at a time (a generator keeps
+    one frame in memory); a mask whose shape is not ``size`` (width, height)
+    is a ValueError. The hull keeps every extreme point, so the head top and
+    the feet can be read along any image direction later (`ends_along`).
+    """
+    hulls, cents, idx = [], [], []
+    cut_top = cut_bottom = cut_side = seen = 0
+    for i, mask in enumerate(masks):
+        if mask is None:
+            continue
+        m = np.asarray(mask).astype(np.uint8)
+        if size is not None and m.shape != (size[1], size[0]):
+            raise ValueError(
+                f"a mask is {m.shape[1]}x{m.shape[0]}, the image {size[0]}x{size[1]}: give "
+                "masks at the image's size"
+            )
+        n, labels, stats, cents_cc = cv2.connectedComponentsWithStats(m, connectivity=8)
+        if n < 2:
+            continue
+        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        x0, y0, w, h = (int(stats[k, j]) for j in range(4))
+        if h < MIN_PERSON_PX:
+            continue
+        seen += 1
+        H, W = m.shape
+        if y0 <= 0:
+            cut_top += 1
+            continue
+        if y0 + h >= H:
+            cut_bottom += 1
+            continue
+        if x0 <= 0 or x0 + w >= W:
+            cut_side += 1
+            continue
+        sub = (labels[y0 : y0 + h, x0 : x0 + w] == k).astype(np.uint8)
+        # pixel corners, not centres: the silhouette's edge is half a pixel beyond them
+        ys, xs = np.nonzero(sub)
+        pts = np.concatenate([np.stack([xs + dx, ys + dy], 1) for dx in (-0.5, 0.5)
+                              for dy in (-0.5, 0.5)]).astype(np.float32)  # fmt: skip
+        hull = cv2.convexHull(pts).reshape(-1, 2).astype(np.float64)
+        hulls.append(hull + [x0, y0])
+        cents.append(cents_cc[k])
+        idx.append(i)
+    return Outlines(
+        hulls, np.asarray(cents, np.float64).reshape(-1, 2), np.asarray(idx, np.int64),
+        cut_top, cut_bottom, cut_side, seen,
+    )  # fmt: skip
+
+
+def ends_along(outlines: Outlines, up: Array, tol_px: float = 1.0) -> tuple[Array, Array]:
+    """Head-top and foot points (N, 2) of each silhouette, ``up`` (N, 2) the unit direction
+    its extremes are read along (image up, (0, -1), in `calibrate_walker`).
+
+    The head top is the hull's extreme along ``up`` (corners within ``tol_px``
+    averaged). The foot point is where the axis from the head top through the
+    centroid (the swinging arms and legs average out there; the lowest foot is
+    up to half a step ahead of or behind the body) meets the line across
+    ``up`` through the lowest extreme. (Reading the extremes along the fitted
+    camera's verticals instead was tried: on four side views of
+    `scripts/eval_walker_calibration.py` the tilt error grew from 0.0-2.7 to
+    1.0-1.7 degrees, the worst case aside.)
+    """
+    heads = np.empty((len(outlines.hulls), 2))
+    feet = np.empty_like(heads)
+    for i, (hull, c, e) in enumerate(zip(outlines.hulls, outlines.centroids, up, strict=True)):
+        proj = hull @ e
+        top = hull[proj >= proj.max() - tol_px].mean(axis=0)
+        low = float(proj.min())
+        axis = c - top
+        along = float(axis @ e)  # negative: the centroid is below the top
+        t = (low - float(top @ e)) / along if abs(along) > 1e-9 else 1.0
+        heads[i] = top
+        feet[i] = top + t * axis
+    return heads, feet
+
+
+# ---------------------------------------------------------------- geometry
+
+
+_R0 = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # level, looking along +y
+
+
+def rotation(pitch: float, roll: float) -> Array:
+    """World -> camera rotation of a camera looking along +y, pitched down, then rolled (rad)."""
+    c, s = np.cos(pitch), np.sin(pitch)
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    c, s = np.cos(roll), np.sin(roll)
+    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return Rz @ Rx @ _R0
+
+
+def pose_angles(camera: Camera) -> tuple[float, float]:
+    """Tilt below the horizontal and roll, in degrees (as `calibrate check` prints them)."""
+    R = camera.R
+    return (
+        float(np.degrees(np.arcsin(np.clip(-R[2, 2], -1.0, 1.0)))),
+        float(np.degrees(np.arcsin(np.clip(R[0, 2], -1.0, 1.0)))),
+    )
+
+
+def near_edge_m(height_m: float, cos_along: Array) -> Array:
+    """How much nearer the camera the lowest image point lies than the body axis (metres).
+
+    ``cos_along`` is the cosine of the angle between the direction of travel
+    and the horizontal ray to the person (0: seen side-on).
+    """
+    c = np.clip(np.abs(cos_along), 0.0, 1.0)
+    s = np.sqrt(1.0 - c * c)
+    return height_m * np.hypot(NEAR_EDGE_ACROSS * s, NEAR_EDGE_ALONG * c)
+
+
+def vertical_vanishing_point(head: Array, foot: Array) -> Array:
+    """Homogeneous (3,) point nearest all head-foot lines (SVD; may lie at infinity)."""
+    ones = np.ones((head.shape[0], 1))
+    L = np.cross(np.hstack([foot, ones]), np.hstack([head, ones]))
+    L /= np.linalg.norm(L[:, :2], axis=1, keepdims=True)
+    return np.linalg.svd(L)[2][-1]
+
+
+def _floor_points(f: float, c: Array, R: Array, h: float, uv: Array, dist: Array | None) -> Array:
+    """Floor points (N, 3) under pixels for a camera at (0, 0, h)."""
+    if dist is not None and np.any(dist):
+        K = np.array([[f, 0, c[0]], [0, f, c[1]], [0, 0, 1.0]])
+        xy = cv2.undistortPoints(uv.reshape(-1, 1, 2), K, dist).reshape(-1, 2)
+    else:
+        xy = (uv - c) / f
+    d = np.hstack([xy, np.ones((xy.shape[0], 1))]) @ R  # R' on rows: camera -> world
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = -h / d[:, 2]
+    s = np.where(s > 0, s, np.nan)
+    return np.array([0.0, 0.0, h]) + s[:, None] * d
+
+
+def _project(f: float, c: Array, R: Array, h: float, X: Array, dist: Array | None) -> Array:
+    Xc = (X - np.array([0.0, 0.0, h])) @ R.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xy = Xc[:, :2] / Xc[:, 2:3]
+    xy = np.where(Xc[:, 2:3] > 1e-6, xy, np.nan)
+    if dist is not None and np.any(dist):
+        k = np.zeros(5)
+        k[: min(5, dist.size)] = dist[:5]
+        r2 = np.sum(xy * xy, axis=1)
+        radial = 1 + k[0] * r2 + k[1] * r2 * r2 + k[4] * r2**3
+        x, y = xy[:, 0], xy[:, 1]
+        xd = x * radial + 2 * k[2] * x * y + k[3] * (r2 + 2 * x * x)
+        yd = y * radial + k[2] * (r2 + 2 * y * y) + 2 * k[3] * x * y
+        xy = np.stack([xd, yd], axis=1)
+    return f * xy + c
+
+
+@dataclass
+class _Problem:
+    head: Array
+    foot: Array
+    c: Array
+    height_top: float
+    height_m: float
+    dist: Array | None
+    travel: Array | None = None  # unit (2,) direction of travel in the fit's frame
+
+    def bases(self, f: float, R: Array, h: float) -> Array:
+        """Floor points B (N, 3) under the body axis: the foot's floor point moved back by delta."""
+        F = _floor_points(f, self.c, R, h, self.foot, self.dist)
+        n = F[:, :2] / np.linalg.norm(F[:, :2], axis=1, keepdims=True)
+        cos_along = np.zeros(len(F)) if self.travel is None else n @ self.travel
+        B = F.copy()
+        B[:, :2] += near_edge_m(self.height_m, cos_along)[:, None] * n
+        return B
+
+    def residuals(self, x: Array) -> Array:
+        """Head-top reprojection errors (2N,) for x = (log f, pitch, roll, h, lean).
+
+        The head top stands ``lean`` (radians) forward of the vertical through the
+        body axis' floor point, along the direction of travel: walkers lean, and
+        a lean seen off the image centre is not a roll.
+        """
+        f, pitch, roll, h, lean = float(np.exp(x[0])), x[1], x[2], x[3], x[4]
+        R = rotation(pitch, roll)
+        B = self.bases(f, R, h)
+        T = B + np.array([0.0, 0.0, self.height_top])
+        if self.travel is not None:
+            T[:, :2] += np.tan(lean) * self.height_top * self.travel
+        r = (_project(f, self.c, R, h, T, self.dist) - self.head).ravel()
+        return np.where(np.isfinite(r), r, 1e3)
+
+
+def _start(prob: _Problem, f: float) -> tuple[float, float, float] | None:
+    """Pitch, roll (from the vanishing point) and camera height (from the heights) for f."""
+    V = vertical_vanishing_point(prob.head, prob.foot)
+    up = np.array([V[0] - prob.c[0] * V[2], V[1] - prob.c[1] * V[2], f * V[2]])
+    up /= np.linalg.norm(up)
+    if up[1] > 0:  # world up points to the top of the image (camera -y)
+        up = -up
+    pitch = float(np.arcsin(np.clip(-up[2], -1, 1)))
+    roll = float(np.arcsin(np.clip(up[0] / max(np.cos(pitch), 1e-6), -1, 1)))
+    R = rotation(pitch, roll)
+    # heights scale with the camera height: measure at h = 1, then scale
+    B = _floor_points(f, prob.c, R, 1.0, prob.foot, prob.dist)
+    C = np.array([0.0, 0.0, 1.0])
+    xy = (prob.head - prob.c) / f
+    d = np.hstack([xy, np.ones((xy.shape[0], 1))]) @ R
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    w = C - B
+    denom = 1.0 - d[:, 2] ** 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = (w[:, 2] - d[:, 2] * np.sum(d * w, axis=1)) / denom
+    g = g[np.isfinite(g) & (g > 0)]
+    if g.size < 3:
+        return None
+    return pitch, roll, prob.height_top / float(np.median(g))
+
+
+_LO = np.array([np.log(10.0), -np.pi / 2.5, -np.pi / 4, 0.05, -0.2])
+_HI = np.array([np.log(1e5), np.pi / 2.5, np.pi / 4, 20.0, 0.2])
+
+
+def _fit(prob: _Problem, x0: Array, free: NDArray[np.bool_], f_scale: float) -> tuple[Array, float]:
+    """Robust least squares over the ``free`` entries of x = (log f, pitch, roll, h, lean)."""
+    x0 = np.clip(x0, _LO + 1e-9, _HI - 1e-9)
+
+    def fun(y: Array) -> Array:
+        x = x0.copy()
+        x[free] = y
+        return prob.residuals(x)
+
+    sol = least_squares(
+        fun, x0[free], bounds=(_LO[free], _HI[free]), loss="soft_l1", f_scale=f_scale,
+        x_scale="jac",
+    )  # fmt: skip
+    out = x0.copy()
+    out[free] = sol.x
+    return out, float(sol.cost)
+
+
+def _travel(prob: _Problem, x: Array) -> Array:
+    """Unit direction of travel in the fit's frame: the main axis of the floor points, first
+    to last."""
+    B = prob.bases(float(np.exp(x[0])), rotation(x[1], x[2]), x[3])[:, :2]
+    ok = np.all(np.isfinite(B), axis=1)
+    B = B[ok]
+    centred = B - B.mean(axis=0)
+    axis = np.linalg.svd(centred, full_matrices=False)[2][0]
+    if np.dot(B[-1] - B[0], axis) < 0:
+        axis = -axis
+    return axis
+
+
+def _free(focal: float | None, lean: bool) -> NDArray[np.bool_]:
+    """Which of (log f, pitch, roll, h, lean) are fitted. The lean is fitted only with a known
+    focal length: seen side-on it is what tells a lean from a roll, while along an oblique
+    walk it moves the head in depth, which is what tells the focal length."""
+    return np.array([focal is None, True, True, True, lean])
+
+
+def _solve(prob: _Problem, focal: float | None, width: int, f_scale: float) -> Array:
+    """Grid start over focal lengths, then least squares, then again with the walk's direction
+    (the near edge and the lean need it)."""
+    if focal is None:
+        lo, hi = (np.radians(a) / 2 for a in HFOV_GRID_DEG)
+        grid = 0.5 * width / np.tan(np.linspace(hi, lo, 24))
+    else:
+        grid = np.array([focal])
+    prob.travel = None
+    starts = []
+    for f in grid:
+        s = _start(prob, float(f))
+        if s is None:
+            continue
+        x = np.array([np.log(f), *s, 0.0])
+        starts.append((float(np.median(np.abs(prob.residuals(x)))), x))
+    if not starts:
+        raise ValueError("no focal length gives the walker a height: are the masks a person?")
+    starts.sort(key=lambda t: t[0])
+    fits = [_fit(prob, x0, _free(focal, False), f_scale) for _, x0 in starts[:3]]
+    x = min(fits, key=lambda t: t[1])[0]
+    for _ in range(2):
+        prob.travel = _travel(prob, x)
+        x, _ = _fit(prob, x, _free(focal, focal is not None), f_scale)
+    return x
+
+
+def _bootstrap(
+    prob: _Problem,
+    x: Array,
+    focal: float | None,
+    f_scale: float,
+    rng: np.random.Generator,
+    n: int,
+) -> Array:
+    """Solutions (n, 5) over moving-block resamples of the frames (gait phases are correlated)."""
+    N = prob.head.shape[0]
+    block = max(3, N // 8)
+    out = []
+    for _ in range(n):
+        starts = rng.integers(0, max(1, N - block + 1), size=int(np.ceil(N / block)))
+        idx = np.concatenate([np.arange(s, s + block) for s in starts])[:N]
+        sub = _Problem(
+            prob.head[idx],
+            prob.foot[idx],
+            prob.c,
+            prob.height_top,
+            prob.height_m,
+            prob.dist,
+            prob.travel,
+        )
+        xb, _ = _fit(sub, x, _free(focal, focal is not None), f_scale)
+        out.append(xb)
+    return np.array(out)
+
+
+def _floor_frame(
+    f: float,
+    c: Array,
+    R: Array,
+    h: float,
+    bases: Array,
+    size: tuple[int, int],
+    dist: Array | None,
+    name: str,
+    table: str,
+) -> tuple[Camera, float]:
+    """The camera in the spec's frame (x along travel, origin on the walked line nearest the
+    camera), and the angle of travel against the image plane (degrees)."""
+    B = bases[np.all(np.isfinite(bases), axis=1), :2]
+    mean = B.mean(axis=0)
+    axis = np.linalg.svd(B - mean, full_matrices=False)[2][0]
+    if np.dot(B[-1] - B[0], axis) < 0:
+        axis = -axis
+    # origin: foot of the perpendicular from the camera (0, 0) onto the line mean + s axis
+    origin = mean - np.dot(mean, axis) * axis
+    yaxis = np.array([-axis[1], axis[0]])
+    Rw = np.array([[axis[0], axis[1], 0.0], [yaxis[0], yaxis[1], 0.0], [0.0, 0.0, 1.0]])
+    # fit frame -> spec frame: X' = Rw (X - origin); so R' = R Rw^T, centre C' = Rw (C - origin)
+    R2 = R @ Rw.T
+    C2 = Rw @ (np.array([0.0, 0.0, h]) - np.append(origin, 0.0))
+    K = np.array([[f, 0.0, c[0]], [0.0, f, c[1]], [0.0, 0.0, 1.0]])
+    rvec = cv2.Rodrigues(R2)[0].ravel()
+    dvec = np.zeros(4) if dist is None else np.asarray(dist, np.float64)
+    cam = Camera(name, size, K, dvec, rvec, -R2 @ C2, table)
+    optical = R[2, :2] / max(np.linalg.norm(R[2, :2]), 1e-9)  # the view's floor direction
+    angle = float(np.degrees(np.arcsin(np.clip(abs(np.dot(axis, optical)), 0.0, 1.0))))
+    return cam, angle
+
+
+def _refuse(reason: str, frames: int = 0) -> WalkerCalibration:
+    return WalkerCalibration(camera=None, refusal=reason, frames_used=frames)
+
+
+def calibrate_walker(
+    masks: Iterable[NDArray[np.bool_] | None],
+    size: tuple[int, int],
+    height_m: float,
+    *,
+    focal_px: float | None = None,
+    hfov_deg: float | None = None,
+    dist: Sequence[float] | None = None,
+    height_sigma_m: float = 0.01,
+    bootstrap: int = 24,
+    rng: np.random.Generator | None = None,
+    name: str = "cam",
+    table: str = "cam_1",
+) -> WalkerCalibration:
+    """Calibrate one fixed camera from silhouettes of a person of known height walking by.
+
+    Parameters
+    ----------
+    masks : iterable of (H, W) bool ndarrays (None: no segmentation that frame)
+        The walker's silhouettes, in time order; read once, one at a time.
+    size : (width, height)
+        Image size in pixels; the principal point is its centre.
+    height_m : float
+        The walker's standing height (0.5-2.5 m).
+    focal_px, hfov_deg : float, optional
+        The focal length in pixels, or the horizontal field of view, when
+        known; otherwise it is estimated (the walk must not be parallel to
+        the image plane).
+    dist : sequence of float, optional
+        Known OpenCV distortion (k1, k2, p1, p2[, k3]); none by default.
+    height_sigma_m : float
+        One standard deviation of the stated height (enters the camera
+        height's uncertainty).
+    bootstrap : int
+        Block-bootstrap resamples for the uncertainty.
+    rng : numpy Generator, optional
+        For the bootstrap (default: seeded, so the result is deterministic).
+
+    Returns
+    -------
+    WalkerCalibration
+        ``refusal`` is None and ``camera`` set when the walk calibrates.
+
+    Raises
+    ------
+    ValueError
+        For a height outside 0.5-2.5 m, both or non-positive focal/hfov, a
+        mask of another size.
+    """
+    if not 0.5 <= height_m <= 2.5:
+        raise ValueError(f"height must be within 0.5-2.5 m, got {height_m}")
+    if focal_px is not None and hfov_deg is not None:
+        raise ValueError("give the focal length or the field of view, not both")
+    w, h = int(size[0]), int(size[1])
+    if hfov_deg is not None:
+        if not 1.0 < hfov_deg < 179.0:
+            raise ValueError(
+                f"horizontal field of view must be within 1-179 degrees, got {hfov_deg}"
+            )
+        focal_px = 0.5 * w / np.tan(np.radians(hfov_deg) / 2)
+    if focal_px is not None and focal_px <= 0:
+        raise ValueError(f"focal length must be positive, got {focal_px}")
+    rng = rng or np.random.default_rng(0)
+    ends = silhouette_outlines(masks, (w, h))
+    n = len(ends.hulls)
+    if n < MIN_FRAMES:
+        if ends.seen >= MIN_FRAMES and ends.cut_bottom >= max(ends.cut_top, ends.cut_side):
+            return _refuse(
+                f"the feet are cut by the bottom of the image in {ends.cut_bottom} of "
+                f"{ends.seen} frames: aim the camera lower or walk farther from it, so the "
+                f"whole person, feet included, is in view",
+                n,
+            )
+        if ends.seen >= MIN_FRAMES and ends.cut_top >= ends.cut_side:
+            return _refuse(
+                f"the head is cut by the top of the image in {ends.cut_top} of {ends.seen} "
+                f"frames: aim the camera higher or walk farther from it",
+                n,
+            )
+        if ends.seen >= MIN_FRAMES:
+            return _refuse(
+                f"the walker is cut by the side of the image in {ends.cut_side} of "
+                f"{ends.seen} frames: walk through the middle of the view",
+                n,
+            )
+        return _refuse(
+            f"only {n} frames show the whole walker ({MIN_FRAMES} needed): record a longer "
+            f"walk, the whole person in view, across the middle of the image",
+            n,
+        )
+    head, foot = ends_along(ends, np.tile([0.0, -1.0], (n, 1)))
+    rows = foot[:, 1] - head[:, 1]
+    # travel across the verticals: the head-foot lines' spread, in person heights
+    along = np.median(foot - head, axis=0)
+    along /= np.linalg.norm(along)
+    across = np.array([-along[1], along[0]])
+    spread = float(np.ptp(foot @ across) / np.median(rows))
+    if spread < MIN_TRAVEL:
+        change = float(np.percentile(rows, 90) / np.percentile(rows, 10))
+        if change > 1.25:
+            return _refuse(
+                "the walker comes straight at or goes straight away from the camera, so "
+                "every frame shows the same vertical line: walk across the view, at an angle "
+                "of 60 degrees or less to the image",
+                n,
+            )
+        return _refuse(
+            f"the walk is too short: the walker crosses {spread:.2f} of their own height "
+            f"in the image ({MIN_TRAVEL} needed): walk the whole way across the view",
+            n,
+        )
+    c = np.array([(w - 1) / 2.0, (h - 1) / 2.0])
+    dvec = None if dist is None else np.asarray(dist, np.float64)
+    prob = _Problem(head, foot, c, HEAD_TOP_FRACTION * height_m, height_m, dvec)
+    f_scale = max(0.5, 0.004 * float(np.median(rows)))  # px; a few mm of the person
+    x = _solve(prob, focal_px, w, f_scale)
+    f, pitch, roll, cam_h = float(np.exp(x[0])), float(x[1]), float(x[2]), float(x[3])
+    R = rotation(pitch, roll)
+    r = prob.residuals(x).reshape(-1, 2)
+    resid = np.hypot(r[:, 0], r[:, 1])
+    bases = prob.bases(f, R, cam_h)
+    cam, walk_angle = _floor_frame(f, c, R, cam_h, bases, (w, h), dvec, name, table)
+    boot = _bootstrap(prob, x, focal_px, f_scale, rng, bootstrap) if bootstrap > 1 else None
+    tilt, rolld = pose_angles(cam)
+
+    def sd(values: Array) -> float:
+        return float(np.std(values, ddof=1)) if values.size > 1 else float("nan")
+
+    if boot is not None:
+        tilts = np.degrees(boot[:, 1])  # the fit's pitch is the tilt (`pose_angles`)
+        rolls = np.degrees(np.arcsin(np.clip(np.sin(boot[:, 2]) * np.cos(boot[:, 1]), -1, 1)))
+        sigma = {
+            "height_m": float(np.hypot(sd(boot[:, 3]), cam_h * height_sigma_m / height_m)),
+            "pitch_deg": sd(tilts),
+            "roll_deg": sd(rolls),
+            "focal_px": 0.0 if focal_px is not None else sd(np.exp(boot[:, 0])),
+        }
+    else:
+        sigma = {"height_m": cam_h * height_sigma_m / height_m, "pitch_deg": float("nan"),
+                 "roll_deg": float("nan"), "focal_px": float("nan")}  # fmt: skip
+    result = WalkerCalibration(
+        camera=cam,
+        refusal=None,
+        height_m=float(cam.center[2]),
+        pitch_deg=tilt,
+        roll_deg=rolld,
+        focal_px=f,
+        sigma=sigma,
+        focal_given=focal_px is not None,
+        frames_used=n,
+        residual_px=float(np.median(resid)),
+        walk_angle_deg=walk_angle,
+    )
+    rel = 100 * sigma["focal_px"] / f
+    if focal_px is None and not rel <= 100 * MAX_FOCAL_REL_SIGMA:
+        return WalkerCalibration(
+            camera=None,
+            refusal=(
+                f"the focal length cannot be told from this walk (+-{rel:.0f} %, the walk "
+                f"{walk_angle:.0f} degrees from the image plane, the camera tilted "
+                f"{tilt:.0f} degrees): give --focal PX or --hfov DEG (the camera's data "
+                f"sheet); only a camera tilted well down, seeing a walk at 20-60 degrees to "
+                f"the image, tells it"
+            ),
+            height_m=result.height_m, pitch_deg=tilt, roll_deg=rolld, focal_px=f, sigma=sigma,
+            frames_used=n, residual_px=result.residual_px, walk_angle_deg=walk_angle,
+        )  # fmt: skip
+    return result
