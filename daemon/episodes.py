@@ -27,10 +27,11 @@ An episode:
   ends at the last consistent frame;
 - is **split** when it reaches ``max_duration_s`` or its silhouettes reach
   ``max_memory_mb``, and goes on as a new episode;
-- is **trimmed**, when it ends, to the frames from the first to the last on
-  which the silhouette is whole (cut by no side edge of its image): the
-  tracker initialises on its first frame, and a body half through a door is
-  a poor start (measured: it could ruin a whole episode's track).
+- is **trimmed**, when it ends, to start on the first frame on which the
+  silhouette is whole (cut by no side edge of its image): the tracker
+  initialises on its first frame, and a body half through a door is a poor
+  start (measured: it could ruin a whole episode's track). The frames of the
+  person walking out of view are kept: their steps count.
 
 Silhouettes are held bit-packed (1 bit per pixel) in memory only, and only
 for the frames of an episode and a short pre-roll ring; nothing is written.
@@ -164,7 +165,7 @@ def walker_like(cam: Camera, info: SilhouetteInfo | None) -> bool:
     off a box, flipping or cut by the image): quality ok, upright, of a person's height."""
     if info is None or info.quality not in ("ok", "cut"):
         # cut is kept: a cast shadow reaching the image's bottom, a body entering from the side
-        # (the episode is trimmed to whole silhouettes when it ends)
+        # (the episode starts on a whole silhouette)
         return False
     _, _, w, h = info.bbox
     if h < UPRIGHT_ASPECT * w:
@@ -385,10 +386,11 @@ class EpisodeDetector:
             frames = [o for o in frames if o.t <= cut_after] or frames[:1]
         self.active = [] if keep_going else None
         # the tracker initialises on the first frame with a person: give it a whole one
-        # (a body half through the door is a poor start), and end on a whole one too
+        # (a body half through the door is a poor start); the walk out of view is kept,
+        # since the tracker follows a body leaving the image and its last steps count
         whole = [i for i, o in enumerate(frames) if o.whole]
         if whole:
-            frames = frames[whole[0] : whole[-1] + 1]
+            frames = frames[whole[0] :]
         # ... and not on a flip or a lost leg: from the first to the last walker-like frame
         placed = [i for i, o in enumerate(frames) if o.floor is not None]
         if placed:

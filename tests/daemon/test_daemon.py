@@ -38,7 +38,7 @@ pytestmark = pytest.mark.slow
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 # small particle set: a short episode tracks in about a second once numba is compiled
-FAST_TRACKER = "[workers.tracker]\nM = 9\ninit_refine_iterations = 2\n"
+FAST_TRACKER = ""  # the shipped tracker
 DB_FILES = {"gaitwatch.db", "gaitwatch.db-wal", "gaitwatch.db-shm", "api-token"}
 
 
@@ -127,7 +127,7 @@ def test_walk_measured_stored_served_and_nothing_else_written(
     finally:
         daemon.stop()
     (item,) = page["items"]
-    assert item["status"] == "measured" and item["camera"] == "hallway"
+    assert item["status"] == "measured" and item["camera"] == "hallway", item["reason"]
     gait = item["gait"]
     # the walker is normative_walk at 1.2 m/s; a 9-particle track is rough but not wild
     assert 0.8 < gait["speed_mps"] < 1.6

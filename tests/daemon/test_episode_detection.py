@@ -56,11 +56,14 @@ def test_a_walk_across_the_room_is_one_episode() -> None:
     assert len(eps) == 1
     ep = eps[0]
     assert ep.end_reason == "left"
-    # it holds every frame on which the whole silhouette is in view, and no other
+    # it starts on the first frame with the whole silhouette in view (the tracker
+    # initialises there) and holds the walk out of view until the person is gone
     u = [CAM.project(np.array([x, 0.0, 0.0]))[0] for x in xs[20:80]]
     inside = [i + 20 for i, ui in enumerate(u) if ui - 15 > 1 and ui + 15 < 319]
+    seen = [i + 20 for i, ui in enumerate(u) if ui - 15 < 319]
     assert ep.start == pytest.approx(100.0 + inside[0] / FPS, abs=0.06)
-    assert ep.end == pytest.approx(100.0 + inside[-1] / FPS, abs=0.06)
+    assert inside[-1] < seen[-1]
+    assert ep.end == pytest.approx(100.0 + seen[-1] / FPS, abs=0.06)
     assert ep.frames == round((ep.end - ep.start) * FPS) + 1
     assert ep.distance_m == pytest.approx(3.6, abs=0.5)
     assert len(ep.unpack(0)) == 1 and ep.unpack(0)[0].shape == (240, 320)

@@ -47,5 +47,7 @@ def test_sports2d_gives_one_walk_for_the_woman_only(shared_data) -> None:
     eps += det.flush("ended")
     assert len(eps) == 1, [(e.start * 30, e.end * 30) for e in eps]
     start, end = eps[0].start * 30, eps[0].end * 30
-    assert 30 <= start <= 60 and 140 <= end <= 200, (start, end)
+    # she enters whole by frame 60 and is gone by 205 (MediaPipe finds her on 54-200,
+    # her body leaving the image on 186-202); the runner comes in at 203
+    assert 30 <= start <= 60 and 140 <= end <= 205, (start, end)
     assert eps[0].duration_s >= EpisodeConfig().min_duration_s
