@@ -137,14 +137,22 @@ class SequenceTracker:
         direction = floor_direction(cam)
         if direction is None:
             return origin
-        axis = direction[0]
+        # moved along the floor line from under the camera through the origin, the
+        # person stays in the image column the silhouette shows
+        centre = cam.center[:2]
+        ray = origin - centre
+        reach = float(np.hypot(ray[0], ray[1]))
+        if reach < 1e-6:
+            return origin
         if self._last_root is not None and self._frames_lost <= self.config.reinit_memory_frames:
-            return origin + float(np.dot(self._last_root[:2] - origin, axis)) * axis
+            last = float(np.hypot(*(self._last_root[:2] - centre)))
+            return centre + ray * (last / reach)
         at = np.array([origin[0], origin[1], 0.5 * self.model.height_m])
         height = self.config.apparent_height * self.model.height_m
         d = apparent_height_depth(cam, mask, at, height, self.model.shape.hip_half_width)
         if d is not None and abs(d) > self.config.init_depth_disagree_m:
-            return origin + d * axis
+            scale = 1.0 + d * direction[1] / float(cam.depth(at))  # depth ratio, as there
+            return centre + ray * scale
         return origin
 
     def _initialise(self, obs: FrameObservation, origin: NDArray[np.float64]) -> None:
