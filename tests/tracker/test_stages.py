@@ -57,3 +57,43 @@ def test_a_leap_of_the_root_ends_the_bout() -> None:
     assert [(b.first, b.last) for b in measure_bouts(points, np.ones(n), fps)] == [(0, 79)]
     short = int(BOUT_MIN_S * fps) - 1
     assert measure_bouts({k: v[:short] for k, v in points.items()}, np.ones(short), fps) == []
+
+
+def test_a_person_lost_for_a_moment_is_found_again_at_their_depth() -> None:
+    """Side view: three empty frames, then a silhouette that lost its feet (a real clip's
+    fragment), whose floor point lies metres off: the search starts at the last depth
+    (`pytest tests/tracker/test_stages.py -k lost`)."""
+    from gaitwatch.synth.accuracy import lower_body_error
+    from gaitwatch.tracker import Tracker
+    from gaitwatch.tracker.body_model import BodyModel
+    from gaitwatch.tracker.joints import JOINTS
+    from gaitwatch.tracker.likelihood import mask_box
+    from gaitwatch.tracker.render import project_capsules, render_mask
+    from tests.utils.model_walk import model_walk
+
+    model, cam = BodyModel(1.72), side_view()
+    walk = model_walk(model, 34, x0=-1.0)
+    masks = [
+        render_mask(*project_capsules(cam, *model.capsules(q[None, :])), cam.size) for q in walk
+    ]
+    footless = masks[23].copy()
+    _, y0, _, y1 = mask_box(footless)
+    footless[y0 + int(0.7 * (y1 - y0)) :] = False  # below the knees: gone
+    frames = masks[:20] + [np.zeros_like(masks[0])] * 3 + [footless] + masks[24:]
+
+    def track(config: TrackerConfig) -> tuple[np.ndarray, float]:
+        result = Tracker(config).track(lambda: ([m] for m in frames), [cam], 1.72, 20.0, seed=0)
+        assert result.estimates[23] is not None and result.estimates[23].initialised
+        depth = np.array([e.dof[1] for e in result.estimates[23:]])  # type: ignore[union-attr]
+        P = model.points(walk[23:])
+        est = {n: np.array([e.points[n] for e in result.estimates[23:]]) for n in JOINTS}  # type: ignore[union-attr]
+        truth = {n: P[:, i] for i, n in enumerate(JOINTS)}
+        return np.abs(depth - walk[23:, 1]), float(
+            np.mean(lower_body_error(est, truth, allow_swap=True))
+        )
+
+    # measured: 0.003-0.028 m of depth, 0.10 m of lower-body error over the 11 frames;
+    # searched for at the footless floor point (reinit_memory_frames=0,
+    # init_depth_disagree_m=100) the model stood 1.6-2.1 m off, 1.8 m of error
+    depth_off, error = track(TrackerConfig())
+    assert depth_off.max() < 0.15 and error < 0.12
