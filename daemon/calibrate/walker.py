@@ -72,7 +72,7 @@ def clip_background(video: Path, samples: int = BACKGROUND_SAMPLES) -> NDArray[n
     silhouettes; this local one serves the walker calibration until then.
     """
     with FrameSource(str(video)) as src:
-        count = src.info.count
+        count = src.info.frame_count
         step = max(1, count // samples) if count > 0 else 1
         picked = [frame for _, frame in src.frames(step=step, max_frames=samples)]
     if not picked:
