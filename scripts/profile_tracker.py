@@ -209,15 +209,16 @@ def main() -> int:
     runs = []
     for _ in range(args.repeat):
         clock.reset()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         est, tracker = track()
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         n = sum(e is not None for e in est)
         seconds = dict(clock.seconds)
         for name, sec in getattr(tracker, "stage_seconds", {}).items():
             seconds[f"stage.{name}"] = sec  # the tracker's own split, where it keeps one
-        runs.append((wall, n, seconds, dict(clock.calls), tracker.likelihood_evaluations))
-    wall, n, seconds, calls, lik = sorted(runs, key=lambda r: r[0])[len(runs) // 2]
+        runs.append((wall, n, seconds, dict(clock.calls), tracker.likelihood_evaluations, cpu))
+    wall, n, seconds, calls, lik, _ = sorted(runs, key=lambda r: r[0])[len(runs) // 2]
+    cpus = sorted(r[5] for r in runs)
     ms = {k: round(1000 * v / max(n, 1), 2) for k, v in sorted(seconds.items())}
     out = {
         "config": "paper" if args.paper else "shipped",
@@ -226,6 +227,10 @@ def main() -> int:
         "frames_tracked": n,
         "walls_s": [round(r[0], 3) for r in runs],
         "fps": round(n / wall, 2),
+        # this process's CPU seconds (all its threads) per tracked frame: less noisy than the
+        # wall clock on a shared machine; with NUMBA_NUM_THREADS=1, the work itself
+        "cpu_ms_per_frame_median": round(1000 * cpus[len(cpus) // 2] / max(n, 1), 1),
+        "loadavg": [round(x, 2) for x in __import__("os").getloadavg()],
         "likelihoods_per_frame": round(lik / max(n, 1)),
         "ms_per_tracked_frame": ms,
         "likelihoods_per_stage_per_frame": {
