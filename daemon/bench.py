@@ -225,6 +225,8 @@ def _run(
             "stages": {k: _round(v, 4) for k, v in sorted(stages.items())},
             "hindsight": _round(stages.get("hindsight", 0.0), 4),
             "gait": _round(med["gait_s"], 4),
+            # the rest of the analysis: the background learnt from the clip, the JSON
+            "other": _round(processing - med["segment_s"] - track_s - med["gait_s"], 4),
             "total": _round(processing, 4),
         },
         "repeat": repeat,

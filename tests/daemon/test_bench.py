@@ -37,6 +37,8 @@ def test_bench_measures_the_shipped_defaults_and_the_paper(
         sec = out["seconds"]
         # the episode's processing holds decoding/segmenting, tracking and gait
         assert sec["total"] >= 0.99 * (sec["segmentation"] + sec["tracking"] + sec["gait"])
+        parts = sec["segmentation"] + sec["tracking"] + sec["gait"] + sec["other"]
+        assert parts == pytest.approx(sec["total"], abs=2e-3) and sec["other"] >= -1e-3
         assert out["episode_rtf"] == pytest.approx(sec["total"] / out["walk_s"], rel=1e-3)
         assert out["episode_fps"] == pytest.approx(out["frames_read"] / sec["total"], rel=1e-3)
         # the tracker's stages (hindsight among them) account for its time
