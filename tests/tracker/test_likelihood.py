@@ -184,3 +184,33 @@ def test_mask_size_mismatch_names_the_camera() -> None:
         FrameObservation.from_masks([good.T, good], cams)
     with pytest.raises(ValueError, match="1 masks for 2 cameras"):
         FrameObservation.from_masks([good], cams)
+
+
+def test_weights_equal_the_plain_path_on_random_particles() -> None:
+    """`FrameObservation.weights` (the fused kernel) against the weights of the plain path,
+    projection and a row-at-a-time count per camera, then w = Nc / (Ns + Nm) and the mean:
+    equal to the last bit on 2000 particles around a walker seen by two cameras."""
+    from gaitwatch.tracker.render import overlap_counts, project_capsule_points
+
+    rng = np.random.default_rng(20)
+    model = BodyModel(1.72)
+    q = _walking_pose(model)
+    cams = [
+        side_view(),
+        look_at((2.5, -2.5, 1.2), (0.0, 0.0, 0.9), size=(640, 480), focal_px=600.0),
+    ]
+    masks = [_render(model, c, q) for c in cams]
+    masks[1] = cv2.dilate(masks[1].astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    obs = FrameObservation.from_masks(masks, cams)  # scaled to 96 px, as the tracker does
+    assert all(v.scale < 1.0 for v in obs.views)
+    sigma = np.where(np.arange(31) < 3, 0.05, 6.0)
+    Q = model.ground(model.clamp(q + rng.normal(0.0, 1.0, (2000, 31)) * sigma))
+    P, ia, ib, rA, rB = model.capsule_points(Q)
+    per_cam = []
+    for v in obs.views:
+        a, b, ra, rb = project_capsule_points(v.camera, P, ia, ib, rA, rB)
+        per_cam.append(paper_weight(*overlap_counts(v.silhouette, a, b, ra, rb)))
+    want = np.mean(per_cam, axis=0)
+    got = obs.weights(model, Q)
+    np.testing.assert_array_equal(got, want)
+    assert np.ptp(got) > 0.5 and np.argmax(got) != np.argmin(got)  # the particles differ
