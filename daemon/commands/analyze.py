@@ -19,7 +19,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="VIDEO",
         help="one video per camera, in calibration order",
     )
-    p.add_argument("--calib", type=Path, required=True, help="calibration TOML (spec section 2)")
+    p.add_argument(
+        "--calib",
+        type=Path,
+        help="calibration TOML (spec section 2) or Qualisys .qca.txt; without it, one video's "
+        "camera is calibrated from the person walking (`gaitwatch calibrate walker`) and the "
+        "calibration used is written beside the output",
+    )
+    p.add_argument("--focal", type=float, metavar="PX", help="without --calib: the focal length")
+    p.add_argument("--hfov", type=float, metavar="DEG", help="without --calib: horizontal FOV")
     p.add_argument("--height", type=float, required=True, help="the person's height in metres")
     p.add_argument("--json", type=Path, help="write the result JSON here")
     p.add_argument("--trc", type=Path, help="write the tracked points as an OpenSim .trc here")
@@ -49,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     bar = None
     try:
         check_height(args.height)
-        cameras = load_calibration_file(args.calib)
+        cameras = load_calibration_file(args.calib) if args.calib else calibrate_from_walker(args)
         bar = tqdm(total=0, unit="frame", disable=not sys.stderr.isatty(), desc="levelling")
 
         def level_progress(done: int, total: int) -> None:
@@ -96,6 +104,47 @@ def run(args: argparse.Namespace) -> int:
     for line in explain(result):
         print(line, file=sys.stderr)
     return 0
+
+
+def calibrate_from_walker(args: argparse.Namespace) -> list[Any]:
+    """No calibration given: the camera's pose (and focal length) from the walker in the one
+    video, said in words and written beside the output so the numbers can be traced."""
+    from gaitwatch.daemon.calibrate import calibfile, walker
+    from gaitwatch.daemon.calibrate.frames import SourceError
+    from gaitwatch.daemon.offline import AnalyzeError
+
+    if len(args.videos) != 1:
+        raise AnalyzeError(
+            f"{len(args.videos)} videos and no --calib: several cameras need their calibration "
+            "(gaitwatch calibrate board / floor, or calibrate walker per camera)"
+        )
+    video = args.videos[0]
+    try:
+        cameras, report = walker.calibrate_from_video(video, args.height, args.focal, args.hfov)
+    except (walker.WalkerRefused, SourceError, ValueError) as exc:
+        raise AnalyzeError(
+            f"no --calib, and the walker cannot calibrate the camera: {exc}"
+        ) from None
+    out = calibration_path(args)
+    calibfile.save(
+        out,
+        cameras,
+        comments=[f"calibrated from the walker in {video} by gaitwatch analyze", report.text],
+        meta=walker.metadata(report, args.height),
+    )
+    print(
+        f"no --calib: calibrated from the walker: {report.text}; written to {out}", file=sys.stderr
+    )
+    return cameras
+
+
+def calibration_path(args: argparse.Namespace) -> Path:
+    """Beside the JSON (or .trc) output, else beside the video: NAME.calib.toml."""
+    out = args.json or args.trc
+    if out is not None:
+        return Path(out).with_name(Path(out).stem + ".calib.toml")
+    video = Path(args.videos[0])
+    return Path.cwd() / (video.stem + ".calib.toml")
 
 
 def explain(result: dict[str, Any]) -> list[str]:

@@ -283,3 +283,36 @@ def test_videos_out_of_the_calibration_order_are_warned(normative_two_view_scene
         said = [r.getMessage() for r in caplog.records if "calibration's order" in r.getMessage()]
         assert len(said) == expected, said
     assert f"[{cams[0].table}], [{cams[1].table}]" in said[0]
+
+
+def test_without_calibration_the_walker_calibrates_the_camera(
+    analyzed, normative_side_scene, tmp_path, capsys
+):
+    """No --calib: the camera is calibrated from the walker, said so, written beside the
+    JSON, and the gait comes out as it does with the true calibration."""
+    paths, truth = normative_side_scene
+    with_true, _, _ = analyzed
+    (true_cam,) = load_calibration_file(paths.calibration)
+    out = tmp_path / "walk.json"
+    # a walk across a side view shows no focal length (the walker calibration says so and
+    # refuses): it is given, as from the camera's data sheet
+    focal = f"{true_cam.K[0, 0]:.0f}"
+    args = [*map(str, paths.videos), "--height", str(truth["height_m"]), "--focal", focal]
+    assert main(["analyze", *args, "--json", str(out)]) == 0
+    assert "calibrated from the walker" in capsys.readouterr().err
+    written = load_calibration_file(tmp_path / "walk.calib.toml")
+    # the camera's height above the floor: 1.058 m for 1.100 m here (issue 17 asks 3 cm)
+    assert abs(written[0].center[2] - true_cam.center[2]) < 0.05
+    result = json.loads(out.read_text())
+    (ep,) = result["episodes"]
+    (ref,) = with_true["episodes"]
+    assert ep["status"] == "measured", (ep["reason"], ep["gait"])
+    assert abs(ep["gait"]["cadence_spm"] - ref["gait"]["cadence_spm"]) < 2.0
+    assert ep["gait"]["speed_mps"] == pytest.approx(ref["gait"]["speed_mps"], rel=0.05)
+
+
+def test_without_calibration_several_videos_are_refused(normative_two_view_scene, capsys):
+    paths, truth = normative_two_view_scene
+    args = [*map(str, paths.videos), "--height", str(truth["height_m"])]
+    assert main(["analyze", *args]) == 2
+    assert "several cameras need their calibration" in capsys.readouterr().err

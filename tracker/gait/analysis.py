@@ -300,6 +300,16 @@ def analyze_gait(
                 f"advance differ by more than {100 * MAX_STRIDE_MISMATCH:.0f} %"
             )
             strides = kept
+    # A bout's first or last step far shorter than its others is a step cut by the view's
+    # edge or the tracking's end, not one the person took: its length is left out.
+    partial = _partial_end_steps(steps)
+    if partial:
+        notes.append(
+            f"{len(partial)} step(s) at a bout's end shorter than half the bout's median "
+            "step: cut by the view or the tracking, their lengths left out"
+        )
+        for i in partial:
+            steps[i] = {**steps[i], "length_m": None, "width_m": None}
     quality = _quality(fixed, weights, swapped, valid, len(strides), len(steps))
     params = episode_parameters(
         steps, strides, duration_s=duration, distance_m=distance, quality=quality
@@ -396,6 +406,30 @@ def _poor_tracking(weights: Array | None, valid: NDArray[np.intp]) -> bool:
     w = np.asarray(weights, dtype=float)[valid]
     w = w[np.isfinite(w)]
     return bool(w.size) and float(np.median(w)) < reasons.POOR_TRACKING_WEIGHT
+
+
+def _partial_end_steps(steps: list[Any]) -> list[int]:
+    """Indices of each bout's first and last step when its length is below half the bout's
+    median step length (a bout of three steps or more)."""
+    out: list[int] = []
+    by_bout: dict[Any, list[int]] = {}
+    for i, st in enumerate(steps):
+        by_bout.setdefault(_get(st, "bout"), []).append(i)
+    for idx in by_bout.values():
+        lengths = [_get(steps[i], "length_m") for i in idx]
+        known = [v for v in lengths if v is not None]
+        if len(known) < 3:
+            continue
+        half = 0.5 * float(np.median(known))
+        for i in {idx[0], idx[-1]}:
+            length = _get(steps[i], "length_m")
+            if length is not None and length < half:
+                out.append(i)
+    return sorted(out)
+
+
+def _get(row: Any, key: str) -> Any:
+    return row.get(key) if isinstance(row, Mapping) else getattr(row, key, None)
 
 
 def _stride_consistent(stride: Mapping[str, Any]) -> bool:
