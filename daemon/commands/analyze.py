@@ -9,6 +9,12 @@ from pathlib import Path
 from typing import Any
 
 HELP = "segment, track (IPF) and measure synchronised videos; write JSON and/or .trc"
+#: A walker calibration looser than this (one sigma) is not used to measure gait: the
+#: rendered side-view walk reads +-9.4 cm / 1.4 degrees (4 cm off in fact) and its gait
+#: matches the true calibration's; sarwesh with a guessed --hfov 65 read +-34 cm / 4.3
+#: degrees and a cadence of 155 steps/min for 107 (tests/daemon/test_analyze.py).
+MAX_SIGMA_HEIGHT_M = 0.12
+MAX_SIGMA_ANGLE_DEG = 2.5
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -125,6 +131,17 @@ def calibrate_from_walker(args: argparse.Namespace) -> list[Any]:
         raise AnalyzeError(
             f"no --calib, and the walker cannot calibrate the camera: {exc}"
         ) from None
+    sigma = report.result.sigma
+    loose = sigma["height_m"] > MAX_SIGMA_HEIGHT_M
+    loose = loose or max(sigma["pitch_deg"], sigma["roll_deg"]) > MAX_SIGMA_ANGLE_DEG
+    if loose:
+        # a camera this uncertain gives gait numbers that look plausible and are not
+        raise AnalyzeError(
+            f"no --calib, and the walk calibrates the camera too loosely to measure gait "
+            f"({report.text}; wanted within {100 * MAX_SIGMA_HEIGHT_M:.0f} cm and "
+            f"{MAX_SIGMA_ANGLE_DEG:g} degrees): calibrate the camera (gaitwatch calibrate "
+            "board / floor) and give --calib, or film a longer walk with the whole body in view"
+        )
     out = calibration_path(args)
     calibfile.save(
         out,
