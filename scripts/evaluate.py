@@ -226,7 +226,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="TrackerConfig fields as JSON, e.g. '{\"retrack_frames\": 0}'")
     ap.add_argument("--jsonl", type=Path, help="append every run's numbers to this file")
     ap.add_argument("--markdown", type=Path, help="write the table to this file")
+    ap.add_argument("--from-jsonl", type=Path, nargs="+",
+                    help="tabulate runs stored by --jsonl instead of running any")
     args = ap.parse_args(argv)  # fmt: skip
+    if args.from_jsonl:
+        stored = [json.loads(line) for f in args.from_jsonl for line in f.read_text().splitlines()]
+        print(table(stored))
+        return 0
     trials = [t for t in args.trials if t != "all"]
     if "all" in args.trials:
         trials += list(WALKING_TRIALS) + ["normative"]
