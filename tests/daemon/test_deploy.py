@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import configparser
+import re
 import shutil
 import subprocess
 import sys
@@ -77,3 +78,17 @@ def test_install_script_is_valid_bash() -> None:
     assert script.stat().st_mode & 0o111
     res = subprocess.run(["bash", "-n", str(script)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
+
+
+def test_the_unit_is_sandboxed_to_an_exposure_of_2_or_better() -> None:
+    """systemd's own exposure score of the unit (0 safest, 10 unsafe): at most 2.0."""
+    exe = shutil.which("systemd-analyze")
+    if exe is None:
+        pytest.skip("systemd-analyze is not installed here")
+    res = subprocess.run(
+        [exe, "security", "--offline=true", str(DEPLOY / "gaitwatch.service")],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    found = re.search(r"Overall exposure level for gaitwatch\.service: ([0-9.]+)", res.stdout)
+    assert found is not None, res.stdout + res.stderr
+    assert float(found.group(1)) <= 2.0, res.stdout
