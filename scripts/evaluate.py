@@ -127,12 +127,16 @@ def evaluate(run: Run, config: TrackerConfig, height_error_cm: float) -> dict[st
         if f["index"] < n:
             for k, v in f["points"].items():
                 est[k][f["index"]] = v
-    in_view = np.zeros(n, bool)  # the sacrum within the image, 5 % from its edges
+    # in view: the sacrum within every camera's image, 5 % from its edges (two views are
+    # scored where both see the person; a frame seen by one is a one-view frame)
+    in_view = np.isfinite(true_pts["sacrum"][:, 0])
+    seen_by = np.zeros(n, int)
     for cam in cams:
         uv = cam.project(np.nan_to_num(true_pts["sacrum"], nan=1e6))
         w, h = cam.size
         inside = (uv[:, 0] > 0.05 * w) & (uv[:, 0] < 0.95 * w) & (uv[:, 1] > 0) & (uv[:, 1] < h)
-        in_view |= inside & np.isfinite(true_pts["sacrum"][:, 0])
+        in_view &= inside
+        seen_by += inside
     tracked = np.isfinite(est["sacrum"][:, 0]) & in_view
     side = run.setup == "side"
     err_true = lower_body_error(est, true_pts)
@@ -163,6 +167,8 @@ def evaluate(run: Run, config: TrackerConfig, height_error_cm: float) -> dict[st
         "trial": run.trial, "variant": run.variant, "setup": run.setup, "seed": run.seed,
         "height_stated_m": height, "height_drawn_m": float(truth["height_m"]),
         "coverage": float(tracked.sum() / max(int(in_view.sum()), 1)),
+        "frames_scored": int(tracked.sum()),
+        "frames_seen_by_some": int((seen_by > 0).sum()),
         "error_swap_m": _mean(err_swap[tracked]), "error_true_m": _mean(err_true[tracked]),
         "joints_m": joints,
         "depth_bias_m": _mean(depth),

@@ -173,7 +173,8 @@ def explain(result: dict[str, Any]) -> list[str]:
     if not episodes:
         return [
             f"no walk measured: the person was tracked in {len(result['frames'])} of "
-            f"{result['frames_read']} frames, in no stretch of 1 s or more"
+            f"{result['frames_read']} frames, but in no walking bout of 1 s or more (a bout "
+            "ends at a gap over 0.5 s and where the estimate leaps faster than anyone walks)"
         ]
     lines = []
     for ep in episodes:
