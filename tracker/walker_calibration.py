@@ -562,12 +562,15 @@ def calibrate_walker(
     rng = rng or np.random.default_rng(0)
     ends = silhouette_outlines(masks, (w, h))
     n = len(ends.hulls)
-    if n < MIN_FRAMES:
+    # most frames cut: the few whole ones are likelier a segmentation slip than the person
+    if n < MIN_FRAMES or n < ends.seen / 2:
         if ends.seen >= MIN_FRAMES and ends.cut_bottom >= max(ends.cut_top, ends.cut_side):
             return _refuse(
                 f"the feet are cut by the bottom of the image in {ends.cut_bottom} of "
-                f"{ends.seen} frames: aim the camera lower or walk farther from it, so the "
-                f"whole person, feet included, is in view",
+                f"{ends.seen} frames (the silhouette reaches the image's bottom edge: the "
+                f"feet out of view, or a shadow or the floor taken for the person): aim the "
+                f"camera so the whole person, feet and floor beneath included, is in view, "
+                f"or give --background with an image of the empty scene",
                 n,
             )
         if ends.seen >= MIN_FRAMES and ends.cut_top >= ends.cut_side:
