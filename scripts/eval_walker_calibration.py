@@ -146,23 +146,24 @@ def evaluate(cases: tuple[Case, ...], seconds: float, fps: float, seed: int,
 
 def model_numbers(seed: int) -> None:
     """The walker model's constants: the head top's height and the lowest point's near edge."""
-    from gaitwatch.tracker.walker_calibration import silhouette_ends
+    from gaitwatch.tracker.walker_calibration import ends_along, silhouette_outlines
 
     for walk_deg in (0.0, 30.0, 60.0):
         case = Case(1.3, 5.0, 0.0, 550.0, walk_deg, True, 0.0)
         scene, cam, _ = render(case, 5.0, 20.0, seed)
-        ends = silhouette_ends(list(scene.masks[0]))
+        outlines = silhouette_outlines(list(scene.masks[0]))
+        head, foot = ends_along(outlines, np.tile([0.0, -1.0], (len(outlines.hulls), 1)))
         P = scene.points
         tops, edges = [], []
-        for k, i in enumerate(ends.frames):
+        for k, i in enumerate(outlines.frames):
             axis = P["head"][i]
             if not np.all(np.isfinite(axis)):
                 continue
             n = axis[:2] - cam.center[:2]
             n /= np.linalg.norm(n)
-            F = cam.floor_point(ends.foot[k])
+            F = cam.floor_point(foot[k])
             edges.append(float(np.dot(axis[:2] - F[:2], n)))
-            C, d = cam.pixel_ray(ends.head[k])
+            C, d = cam.pixel_ray(head[k])
             s = np.dot(axis[:2] - C[:2], d[:2]) / np.dot(d[:2], d[:2])
             tops.append(float(C[2] + s * d[2]))
         print(
