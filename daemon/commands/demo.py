@@ -152,7 +152,10 @@ def _print_results(daemon: Any, truth: dict[str, Any], took: float) -> int:
                 print(f"  - {name}: {_fmt(c.get('value'))} ({c.get('status', c.get('level', ''))})")
     else:
         print(f"  not available ({balance.status_code}: {balance.text[:200]})")
-    print(f"\nAPI: {url}  (OpenAPI at {url}/openapi.json; /health needs no token)")
+    print(
+        f"\nAPI: {url}  (dashboard at {url}/; OpenAPI at {url}/openapi.json with the token; "
+        "/health needs none)"
+    )
     print(f"token file: {daemon.config.api.token_file}")
     print(f'try: curl -H "Authorization: Bearer $(cat {daemon.config.api.token_file})" '
           f"{url}/api/v1/episodes")  # fmt: skip
