@@ -28,8 +28,11 @@ def test_bench_measures_the_shipped_defaults_and_the_paper(
         for key in (*SPEC_KEYS, "speed_err_pct", "episode_rtf", "seconds"):
             assert key in out, key
         assert out["particles"] == 3 * 81 and out["M"] == 3 and out["I"] == 81
-        # a 3 s walk after the scene's 1 s of empty room, at 20 fps
-        assert out["frames_read"] == 80 and out["walk_s"] == 4.0
+        # a 3 s walk after the scene's empty room, at 20 fps: 1 s before a mocap trial
+        # (../shared/data present), 1.5 s before the built-in walk (absent, as in CI)
+        empty_s = 1.5 if out["scene"].startswith("normative_walk") else 1.0
+        assert out["frames_read"] == round(20 * (3.0 + empty_s))
+        assert out["walk_s"] == pytest.approx(3.0 + empty_s)
         assert out["frames"] > 20 and out["cores"] >= 1
         assert out["likelihoods_per_s"] == pytest.approx(
             out["fps"] * out["likelihoods_per_frame"], rel=0.05
