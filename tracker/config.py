@@ -62,8 +62,8 @@ class TrackerConfig:
     # way per frame toward the depth the silhouette's cues give.
     depth_gain: float = 0.3
     depth_cues: tuple[str, ...] = ("height",)  # floor, height
-    depth_cue_frames: int = 5  # the cue's median over this many frames
-    depth_step_max_m: float = 0.05  # the most the cue moves the root in one frame
+    depth_cue_frames: int = 5  # one camera: the cue's median over this many frames
+    depth_step_max_m: float = 0.05  # one camera: the most the cue moves the root a frame
     # Silhouette height / body height while walking (the lowest row being the near foot).
     apparent_height: float = 1.0
     # The height cue scaled by how tall the estimate's pose stands (a stooped walker).

@@ -98,15 +98,18 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
         # The depth the cues put the person at, as a median over the last frames: a
         # silhouette that lost its legs for a frame or two (a real clip's fragments)
         # reads metres off, and a walker's depth changes little from frame to frame.
+        # (With several cameras the others fix the depth again as soon as they see: a
+        # frame one camera sees alone takes its cue as it is, unclipped.)
         here = float(np.dot(root[:2], axis))
-        seen = tracker.depth_seen.setdefault(k, deque(maxlen=cfg.depth_cue_frames))
+        lone = len(tracker.cameras) == 1
+        seen = tracker.depth_seen.setdefault(k, deque(maxlen=cfg.depth_cue_frames if lone else 1))
         seen.append(here + float(np.mean(cues)))
         move = float(np.median(seen)) - here
         moves.append(move * axis)
     if moves:
         step = cfg.depth_gain * np.mean(moves, axis=0)
         length = float(np.hypot(step[0], step[1]))
-        if length > cfg.depth_step_max_m:
+        if len(tracker.cameras) == 1 and length > cfg.depth_step_max_m:
             step *= cfg.depth_step_max_m / length
         frame.shift[:2] += step
 
