@@ -134,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(np.hstack(row))
         sheet = np.vstack(rows)
         path = out if len(chunks) == 1 else out.with_name(f"{out.stem}_{n:02d}{out.suffix}")
+        # privacy-ok: a developer's contact sheet of a test video, refused inside the repo
         if not cv2.imwrite(str(path), sheet):
             raise SystemExit(f"{path}: could not write the sheet")
         print(

@@ -47,8 +47,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, required=True, help="image path (outside the repo)")
     ap.add_argument("--step", type=int, default=1, help="use every n-th frame")
     args = ap.parse_args(argv)
+    out = args.out.resolve()
+    if out.is_relative_to(Path(__file__).resolve().parents[1]):
+        raise SystemExit(f"{args.out} is inside the repository: write the image to /tmp")
     bg = median_background(args.video, max(1, args.step))
-    if not cv2.imwrite(str(args.out), bg):
+    # privacy-ok: a developer's image of a test video, refused inside the repository
+    if not cv2.imwrite(str(out), bg):
         raise SystemExit(f"{args.out}: could not write the image")
     print(f"{args.out}: {bg.shape[1]}x{bg.shape[0]} median background")
     return 0
