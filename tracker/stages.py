@@ -73,11 +73,21 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     calibration but half a degree of tilt error moves it decimetres at a
     grazing view; the apparent height (cue "height") hardly depends on tilt
     but carries the stated height's error. The cues given are averaged.
+
+    With a lone camera the depth they give is a median over the last
+    ``depth_cue_frames`` frames and the root moves at most ``depth_step_max_m``
+    a frame: a silhouette that lost its legs for a frame or two (a real clip's
+    fragments) reads metres off, and a walker's depth changes little from frame
+    to frame. With several cameras the others fix the depth again as soon as
+    they see, so a frame one camera sees alone takes its cue as it is.
     """
     if frame.unseen is None:
         return
     cfg = tracker.config
     root = tracker.ipf.estimate[:3]
+    lone = len(tracker.cameras) == 1
+    height = cfg.apparent_height * tracker.model.height_m * pose_height_ratio(tracker)
+    near = tracker.model.shape.hip_half_width  # the feet are under the hips
     moves = []
     for k, (cam, mask) in enumerate(zip(tracker.cameras, frame.masks, strict=True)):
         direction = floor_direction(cam)
@@ -88,20 +98,12 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
         if "floor" in cfg.depth_cues:
             cues.append(float(np.dot(frame.origin - root[:2], axis)))
         if "height" in cfg.depth_cues:
-            height = cfg.apparent_height * tracker.model.height_m * pose_height_ratio(tracker)
-            near = tracker.model.shape.hip_half_width  # the feet are under the hips
             d = apparent_height_depth(cam, mask, root, height, near)
             if d is not None:
                 cues.append(d)
         if not cues:
             continue
-        # The depth the cues put the person at, as a median over the last frames: a
-        # silhouette that lost its legs for a frame or two (a real clip's fragments)
-        # reads metres off, and a walker's depth changes little from frame to frame.
-        # (With several cameras the others fix the depth again as soon as they see: a
-        # frame one camera sees alone takes its cue as it is, unclipped.)
         here = float(np.dot(root[:2], axis))
-        lone = len(tracker.cameras) == 1
         seen = tracker.depth_seen.setdefault(k, deque(maxlen=cfg.depth_cue_frames if lone else 1))
         seen.append(here + float(np.mean(cues)))
         move = float(np.median(seen)) - here
@@ -109,7 +111,7 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     if moves:
         step = cfg.depth_gain * np.mean(moves, axis=0)
         length = float(np.hypot(step[0], step[1]))
-        if len(tracker.cameras) == 1 and length > cfg.depth_step_max_m:
+        if lone and length > cfg.depth_step_max_m:
             step *= cfg.depth_step_max_m / length
         frame.shift[:2] += step
 
