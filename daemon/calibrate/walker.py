@@ -29,7 +29,11 @@ from numpy.typing import NDArray
 from gaitwatch.daemon.calibrate.frames import FrameSource, SourceError
 from gaitwatch.daemon.calibrate.intrinsics import CalibrationRefused
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.silhouette import SegmentationParams, SilhouetteExtractor
+from gaitwatch.tracker.silhouette import (
+    SegmentationParams,
+    SilhouetteExtractor,
+    estimate_background,
+)
 from gaitwatch.tracker.walker_calibration import WalkerCalibration, calibrate_walker
 
 logger = logging.getLogger(__name__)
@@ -66,18 +70,15 @@ class WalkerReport:
 
 
 def clip_background(video: Path, samples: int = BACKGROUND_SAMPLES) -> NDArray[np.uint8]:
-    """The per-pixel median of ``samples`` frames spread over the whole clip (the empty scene).
-
-    Issue 16 adds a background-from-the-clip function to the tracker's
-    silhouettes; this local one serves the walker calibration until then.
-    """
+    """The empty scene from ``samples`` frames spread over the whole clip, held in memory only
+    (`silhouette.estimate_background`, as `analyze` estimates it)."""
     with FrameSource(str(video)) as src:
         count = src.info.frame_count
         step = max(1, count // samples) if count > 0 else 1
         picked = [frame for _, frame in src.frames(step=step, max_frames=samples)]
-    if not picked:
-        raise SourceError(f"{video}: no frame could be read")
-    return np.median(np.stack(picked), axis=0).astype(np.uint8)
+    if len(picked) < 3:
+        raise SourceError(f"{video}: only {len(picked)} frame(s) could be read")
+    return estimate_background(picked)
 
 
 def _masks(

@@ -301,7 +301,7 @@ def test_without_calibration_the_walker_calibrates_the_camera(
     assert main(["analyze", *args, "--json", str(out)]) == 0
     assert "calibrated from the walker" in capsys.readouterr().err
     written = load_calibration_file(tmp_path / "walk.calib.toml")
-    # the camera's height above the floor: 1.058 m for 1.100 m here (issue 17 asks 3 cm)
+    # the camera's height above the floor: 1.054 m for 1.100 m here (issue 17 asks 3 cm)
     assert abs(written[0].center[2] - true_cam.center[2]) < 0.05
     result = json.loads(out.read_text())
     (ep,) = result["episodes"]
