@@ -35,8 +35,19 @@ class ApiSettings:
         )
 
 
-def get_settings(request: Request) -> ApiSettings:
+# The dependencies below are ``async def`` on purpose: they do no I/O, and FastAPI runs a
+# plain ``def`` dependency in the request thread pool, one hop (two thread switches under
+# the GIL) each. Sync, they were most of a cached answer's cost: a summary request went
+# through the pool four times before its handler ran (scripts/load_api.py, issue 19).
+
+
+def app_settings(request: Request) -> ApiSettings:
+    """The settings `create_app` stored (for code that is not a dependency)."""
     return request.app.state.settings  # type: ignore[no-any-return]
+
+
+async def get_settings(request: Request) -> ApiSettings:
+    return app_settings(request)
 
 
 SettingsDep = Annotated[ApiSettings, Depends(get_settings)]
@@ -65,7 +76,7 @@ SessionDep = Annotated[
 _cache_lock = threading.Lock()
 
 
-def get_cache(request: Request) -> ResponseCache:
+async def get_cache(request: Request) -> ResponseCache:
     """The app's `ResponseCache`, made on first use."""
     state = request.app.state
     cache = getattr(state, "response_cache", None)
@@ -73,7 +84,7 @@ def get_cache(request: Request) -> ResponseCache:
         with _cache_lock:
             cache = getattr(state, "response_cache", None)
             if cache is None:
-                cache = ResponseCache(get_settings(request).database.path)
+                cache = ResponseCache(app_settings(request).database.path)
                 state.response_cache = cache
     return cache  # type: ignore[no-any-return]
 
@@ -86,7 +97,7 @@ _bearer = HTTPBearer(
 )
 
 
-def require_token(
+async def require_token(
     settings: SettingsDep,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:
@@ -110,7 +121,7 @@ def _query_names(dependant: Any) -> set[str]:
     return names
 
 
-def known_query_only(request: Request) -> None:
+async def known_query_only(request: Request) -> None:
     """422 for a query parameter the route does not take (``?sinse=``), instead of an answer
     that silently ignores it."""
     route = request.scope.get("route")
