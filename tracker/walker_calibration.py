@@ -89,6 +89,9 @@ class Outlines:
         Position of each in the masks given.
     cut_top, cut_bottom, cut_side, seen : int
         Frames with a person cut by the top, bottom or a side border; all frames with one.
+    walks : (N,) int ndarray or None
+        Which walk each silhouette belongs to, for outlines pooled over several
+        walks (`pool_outlines`); None: one walk.
     """
 
     hulls: list[Array]
@@ -98,6 +101,24 @@ class Outlines:
     cut_bottom: int = 0
     cut_side: int = 0
     seen: int = 0
+    walks: NDArray[np.int64] | None = None
+
+
+def pool_outlines(walks: Sequence[Outlines]) -> Outlines:
+    """The outlines of several walks of the same camera as one set, each silhouette labelled
+    with its walk (each walk gets its own direction of travel in the fit: a walk back leans
+    and leads the other way)."""
+    if not walks:
+        raise ValueError("no walks to pool")
+    labels = [np.full(len(o.hulls), k, np.int64) for k, o in enumerate(walks)]
+    return Outlines(
+        [h for o in walks for h in o.hulls],
+        np.concatenate([o.centroids.reshape(-1, 2) for o in walks]),
+        np.concatenate([o.frames for o in walks]),
+        sum(o.cut_top for o in walks), sum(o.cut_bottom for o in walks),
+        sum(o.cut_side for o in walks), sum(o.seen for o in walks),
+        np.concatenate(labels),
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -307,13 +328,13 @@ class _Problem:
     height_top: float
     height_m: float
     dist: Array | None
-    travel: Array | None = None  # unit (2,) direction of travel in the fit's frame
+    travel: Array | None = None  # unit (N, 2) direction of travel of each frame's walk
 
     def bases(self, f: float, R: Array, h: float) -> Array:
         """Floor points B (N, 3) under the body axis: the foot's floor point moved back by delta."""
         F = _floor_points(f, self.c, R, h, self.foot, self.dist)
         n = F[:, :2] / np.linalg.norm(F[:, :2], axis=1, keepdims=True)
-        cos_along = np.zeros(len(F)) if self.travel is None else n @ self.travel
+        cos_along = np.zeros(len(F)) if self.travel is None else np.sum(n * self.travel, axis=1)
         B = F.copy()
         B[:, :2] += near_edge_m(self.height_m, cos_along)[:, None] * n
         return B
@@ -383,17 +404,24 @@ def _fit(prob: _Problem, x0: Array, free: NDArray[np.bool_], f_scale: float) -> 
     return out, float(sol.cost)
 
 
-def _travel(prob: _Problem, x: Array) -> Array:
-    """Unit direction of travel in the fit's frame: the main axis of the floor points, first
-    to last."""
+def _walk_axis(B: Array) -> Array:
+    """Unit (2,) main axis of one walk's floor points (M, 2), pointing from first to last."""
+    B = B[np.all(np.isfinite(B), axis=1)]
+    if B.shape[0] < 2:
+        return np.array([1.0, 0.0])
+    axis = np.linalg.svd(B - B.mean(axis=0), full_matrices=False)[2][0]
+    return -axis if np.dot(B[-1] - B[0], axis) < 0 else axis
+
+
+def _travel(prob: _Problem, x: Array, walks: NDArray[np.int64] | None) -> Array:
+    """Unit direction of travel (N, 2) in the fit's frame: per walk, the main axis of its
+    floor points, first to last."""
     B = prob.bases(float(np.exp(x[0])), rotation(x[1], x[2]), x[3])[:, :2]
-    ok = np.all(np.isfinite(B), axis=1)
-    B = B[ok]
-    centred = B - B.mean(axis=0)
-    axis = np.linalg.svd(centred, full_matrices=False)[2][0]
-    if np.dot(B[-1] - B[0], axis) < 0:
-        axis = -axis
-    return axis
+    labels = np.zeros(len(B), np.int64) if walks is None else walks
+    out = np.empty_like(B)
+    for k in np.unique(labels):
+        out[labels == k] = _walk_axis(B[labels == k])
+    return out
 
 
 def _free(focal: float | None, lean: bool) -> NDArray[np.bool_]:
@@ -403,7 +431,13 @@ def _free(focal: float | None, lean: bool) -> NDArray[np.bool_]:
     return np.array([focal is None, True, True, True, lean])
 
 
-def _solve(prob: _Problem, focal: float | None, width: int, f_scale: float) -> Array:
+def _solve(
+    prob: _Problem,
+    focal: float | None,
+    width: int,
+    f_scale: float,
+    walks: NDArray[np.int64] | None = None,
+) -> Array:
     """Grid start over focal lengths, then least squares, then again with the walk's direction
     (the near edge and the lean need it)."""
     if focal is None:
@@ -425,7 +459,7 @@ def _solve(prob: _Problem, focal: float | None, width: int, f_scale: float) -> A
     fits = [_fit(prob, x0, _free(focal, False), f_scale) for _, x0 in starts[:3]]
     x = min(fits, key=lambda t: t[1])[0]
     for _ in range(2):
-        prob.travel = _travel(prob, x)
+        prob.travel = _travel(prob, x, walks)
         x, _ = _fit(prob, x, _free(focal, focal is not None), f_scale)
     return x
 
@@ -452,7 +486,7 @@ def _bootstrap(
             prob.height_top,
             prob.height_m,
             prob.dist,
-            prob.travel,
+            None if prob.travel is None else prob.travel[idx],
         )
         xb, _ = _fit(sub, x, _free(focal, focal is not None), f_scale)
         out.append(xb)
@@ -469,13 +503,17 @@ def _floor_frame(
     dist: Array | None,
     name: str,
     table: str,
+    walks: NDArray[np.int64] | None = None,
 ) -> tuple[Camera, float]:
     """The camera in the spec's frame (x along travel, origin on the walked line nearest the
-    camera), and the angle of travel against the image plane (degrees)."""
-    B = bases[np.all(np.isfinite(bases), axis=1), :2]
+    camera), and the angle of travel against the image plane (degrees). Pooled walks: x
+    along the main axis of them all, pointing the way the first walk went."""
+    ok = np.all(np.isfinite(bases), axis=1)
+    B = bases[ok, :2]
     mean = B.mean(axis=0)
     axis = np.linalg.svd(B - mean, full_matrices=False)[2][0]
-    if np.dot(B[-1] - B[0], axis) < 0:
+    first = B if walks is None else B[walks[ok] == walks[ok][0]]
+    if np.dot(first[-1] - first[0], axis) < 0:
         axis = -axis
     # origin: foot of the perpendicular from the camera (0, 0) onto the line mean + s axis
     origin = mean - np.dot(mean, axis) * axis
@@ -546,21 +584,55 @@ def calibrate_walker(
         For a height outside 0.5-2.5 m, both or non-positive focal/hfov, a
         mask of another size.
     """
+    focal_px = focal_length(size, height_m, focal_px, hfov_deg)
+    ends = silhouette_outlines(masks, (int(size[0]), int(size[1])))
+    return calibrate_outlines(
+        ends, size, height_m, focal_px=focal_px, dist=dist, height_sigma_m=height_sigma_m,
+        bootstrap=bootstrap, rng=rng, name=name, table=table,
+    )  # fmt: skip
+
+
+def focal_length(
+    size: tuple[int, int], height_m: float, focal_px: float | None, hfov_deg: float | None
+) -> float | None:
+    """The focal length in pixels from ``focal_px`` or ``hfov_deg`` (None: neither, estimate
+    it); ValueError for a height outside 0.5-2.5 m or a bad or doubled focal/hfov."""
     if not 0.5 <= height_m <= 2.5:
         raise ValueError(f"height must be within 0.5-2.5 m, got {height_m}")
     if focal_px is not None and hfov_deg is not None:
         raise ValueError("give the focal length or the field of view, not both")
-    w, h = int(size[0]), int(size[1])
     if hfov_deg is not None:
         if not 1.0 < hfov_deg < 179.0:
             raise ValueError(
                 f"horizontal field of view must be within 1-179 degrees, got {hfov_deg}"
             )
-        focal_px = 0.5 * w / np.tan(np.radians(hfov_deg) / 2)
+        focal_px = 0.5 * int(size[0]) / np.tan(np.radians(hfov_deg) / 2)
     if focal_px is not None and focal_px <= 0:
         raise ValueError(f"focal length must be positive, got {focal_px}")
+    return None if focal_px is None else float(focal_px)
+
+
+def calibrate_outlines(
+    ends: Outlines,
+    size: tuple[int, int],
+    height_m: float,
+    *,
+    focal_px: float | None = None,
+    dist: Sequence[float] | None = None,
+    height_sigma_m: float = 0.01,
+    bootstrap: int = 24,
+    rng: np.random.Generator | None = None,
+    name: str = "cam",
+    table: str = "cam_1",
+) -> WalkerCalibration:
+    """`calibrate_walker` on silhouette outlines already read (`silhouette_outlines`), or on
+    several walks' pooled (`pool_outlines`): the daemon refines a camera over the walks it sees.
+
+    Same parameters and result as `calibrate_walker` (the focal length in pixels only).
+    """
+    focal_px = focal_length(size, height_m, focal_px, None)
+    w, h = int(size[0]), int(size[1])
     rng = rng or np.random.default_rng(0)
-    ends = silhouette_outlines(masks, (w, h))
     n = len(ends.hulls)
     # most frames cut: the few whole ones are likelier a segmentation slip than the person
     if n < MIN_FRAMES or n < ends.seen / 2:
@@ -615,13 +687,13 @@ def calibrate_walker(
     dvec = None if dist is None else np.asarray(dist, np.float64)
     prob = _Problem(head, foot, c, HEAD_TOP_FRACTION * height_m, height_m, dvec)
     f_scale = max(0.5, 0.004 * float(np.median(rows)))  # px; a few mm of the person
-    x = _solve(prob, focal_px, w, f_scale)
+    x = _solve(prob, focal_px, w, f_scale, ends.walks)
     f, pitch, roll, cam_h = float(np.exp(x[0])), float(x[1]), float(x[2]), float(x[3])
     R = rotation(pitch, roll)
     r = prob.residuals(x).reshape(-1, 2)
     resid = np.hypot(r[:, 0], r[:, 1])
     bases = prob.bases(f, R, cam_h)
-    cam, walk_angle = _floor_frame(f, c, R, cam_h, bases, (w, h), dvec, name, table)
+    cam, walk_angle = _floor_frame(f, c, R, cam_h, bases, (w, h), dvec, name, table, ends.walks)
     boot = _bootstrap(prob, x, focal_px, f_scale, rng, bootstrap) if bootstrap > 1 else None
     tilt, rolld = pose_angles(cam)
 

@@ -11,7 +11,9 @@ from gaitwatch.synth.scene import render_scene
 from gaitwatch.synth.scene_setups import look_at
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.walker_calibration import (
+    calibrate_outlines,
     calibrate_walker,
+    pool_outlines,
     pose_angles,
     silhouette_outlines,
 )
@@ -95,6 +97,26 @@ def test_a_side_view_cannot_tell_the_focal_length(side_walk) -> None:
     res = calibrate_walker(masks, cam.size, 1.72, bootstrap=6)
     assert res.camera is None
     assert "focal length cannot be told" in res.refusal and "--hfov" in res.refusal
+
+
+def test_walks_there_and_back_pool_into_one_tighter_camera() -> None:
+    # the same camera, a walk to the right and one back: each leans and leads its own way
+    there, cam = walk_masks(tilt_deg=10.0, cam_h=1.5, seed=4)
+    back, _ = walk_masks(tilt_deg=10.0, cam_h=1.5, heading_deg=180.0, seed=5)
+    alone = [calibrate_outlines(silhouette_outlines(m), cam.size, 1.72, focal_px=300.0)
+             for m in (there, back)]  # fmt: skip
+    pooled = pool_outlines([silhouette_outlines(m) for m in (there, back)])
+    assert pooled.walks is not None and set(pooled.walks.tolist()) == {0, 1}
+    res = calibrate_outlines(pooled, cam.size, 1.72, focal_px=300.0)
+    assert res.refusal is None and res.camera is not None
+    assert res.frames_used == sum(a.frames_used for a in alone)
+    assert abs(res.height_m - 1.5) < 0.05
+    assert abs(res.pitch_deg - pose_angles(cam)[0]) < 1.0
+    assert res.sigma["height_m"] < min(a.sigma["height_m"] for a in alone)
+    # x runs the way the first walk went (+x in the world, to the right in the image)
+    assert res.camera.R[0] @ [1.0, 0.0, 0.0] > 0.95
+    with pytest.raises(ValueError, match="no walks"):
+        pool_outlines([])
 
 
 def _blob(size: tuple[int, int], x: float, top: float, bottom: float) -> np.ndarray:
