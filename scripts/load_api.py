@@ -12,7 +12,9 @@ the routes of ``--routes`` (default: summary, episodes, balance, health, one epi
 After the clients stop it measures the stall: how long until ``/health`` answers again
 within 1 s. It prints one JSON line: clients, requests, requests per second, p50/p99/max
 latency in seconds, per-route p50/p99, errors by kind (HTTP status or exception name;
-a client time-out is ``--timeout`` seconds) and the stall.
+a client time-out is ``--timeout`` seconds), the stall, and the CPU milliseconds per request
+of the server process and of the clients (both share this machine's cores: on 2 cores the
+clients' own cost bounds the rate) and the load average before the run (a shared machine).
 
 Usage::
 
@@ -26,6 +28,7 @@ import argparse
 import asyncio
 import json
 import multiprocessing as mp
+import os
 import statistics
 import tempfile
 import time
@@ -41,6 +44,7 @@ ROUTES = {
     "health": "/health",
     "episode": "/api/v1/episodes/1",
     "nightly": "/api/v1/reports/nightly",
+    "trends": "/api/v1/trends?days=56",
 }
 TOKEN = "load-test-token-0123456789abcdef"
 
@@ -117,6 +121,15 @@ def seed(path: Path, days: int, per_day: int) -> None:
                     ),
                 )
     db.close()
+
+
+def process_cpu_s(pid: int) -> float | None:
+    """User + system CPU seconds of process ``pid`` so far (Linux /proc), else None."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def serve(path: str, port_out: Any, stop: Any) -> None:
@@ -228,13 +241,25 @@ def main() -> None:
         proc = ctx.Process(target=serve, args=(str(path), port_q, stop), daemon=True)
         proc.start()
         port = port_q.get(timeout=60)
+        load_avg = os.getloadavg()[0]
+        server0, client0 = process_cpu_s(proc.pid), time.process_time()
         try:
             result = asyncio.run(
                 load(f"http://127.0.0.1:{port}", args.clients, args.seconds, paths, args.timeout)
             )
+            server1, client1 = process_cpu_s(proc.pid), time.process_time()
         finally:
             stop.set()
             proc.join(30)
+    n = max(result["requests"], 1)
+    # the stall probe's few requests are in both counts; negligible against thousands
+    result["server_cpu_ms_per_request"] = (
+        round(1000 * (server1 - server0) / n, 3)
+        if server0 is not None and server1 is not None
+        else None
+    )
+    result["client_cpu_ms_per_request"] = round(1000 * (client1 - client0) / n, 3)
+    result["load_avg_1min_before"] = round(load_avg, 2)
     result["routes_mix"] = args.routes
     print(json.dumps(result))
 
