@@ -6,20 +6,33 @@ two walks get the bytes computed once. An entry is dropped when any connection, 
 process, commits to the database (SQLite's ``PRAGMA data_version`` on a connection kept
 for that), when the database file is replaced, and after ``ttl_s`` seconds (answers that
 depend on the clock, such as the balance's windows, move with it).
+
+`ResponseCache.answer` is what a route calls: a hit is answered on the event loop with no
+thread and no database session; a miss computes in a thread of its own small pool
+(`COMPUTE_SESSIONS`, each with its own session), and the requests that miss the same key
+at the same data version meanwhile wait for that one computation instead of each
+repeating it (after a walk is stored, 50 dashboards asking at once cost one summary).
 """
 
 from __future__ import annotations
 
+import asyncio
 import sqlite3
 import threading
 import time
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from pathlib import Path
+
+import anyio.to_thread
+from anyio import CapacityLimiter
 
 from gaitwatch.storage.db import file_identity
 
 DEFAULT_TTL_S = 10.0
 MAX_ENTRIES = 256
+#: Misses computed at once, each in a thread with its own read session (counted in the
+#: database pool by `gaitwatch.api.deps`); on 2 cores more would only share the same CPU.
+COMPUTE_SESSIONS = 4
 
 
 class ResponseCache:
@@ -33,6 +46,9 @@ class ResponseCache:
         self._identity: tuple[int, int] | None = None
         self._version: int | None = None
         self._entries: dict[Hashable, tuple[float, int, bytes]] = {}
+        # touched on the event loop only: the computation under way per (key, version)
+        self._flights: dict[tuple[Hashable, int], asyncio.Task[bytes]] = {}
+        self._limiter: CapacityLimiter | None = None
 
     def _data_version(self) -> int | None:
         identity = file_identity(self.path)
@@ -49,8 +65,9 @@ class ResponseCache:
         version: int = self._conn.execute("PRAGMA data_version").fetchone()[0]
         return version
 
-    def get(self, key: Hashable) -> bytes | None:
-        """The bytes stored under ``key`` while still valid, else None."""
+    def lookup(self, key: Hashable) -> tuple[bytes | None, int | None]:
+        """The bytes stored under ``key`` while still valid (else None), and the data
+        version now (None when the database cannot be read: nothing is cached then)."""
         with self._lock:
             try:
                 version = self._data_version()
@@ -58,14 +75,18 @@ class ResponseCache:
                 version = None
             if version is None:
                 self._entries.clear()
-                return None
+                return None, None
             if version != self._version:
                 self._entries.clear()
                 self._version = version
             entry = self._entries.get(key)
             if entry is None or entry[0] < time.monotonic() or entry[1] != version:
-                return None
-            return entry[2]
+                return None, version
+            return entry[2], version
+
+    def get(self, key: Hashable) -> bytes | None:
+        """The bytes stored under ``key`` while still valid, else None."""
+        return self.lookup(key)[0]
 
     def put(self, key: Hashable, body: bytes, version: int | None) -> None:
         """Keep ``body`` under ``key`` if the data version is still ``version``."""
@@ -87,6 +108,43 @@ class ResponseCache:
                 self._entries.clear()
                 self._version = version
             return version
+
+    async def answer(self, key: Hashable, compute: Callable[[], bytes]) -> bytes:
+        """The bytes under ``key``, computed by ``compute()`` in a thread when not cached.
+
+        ``compute`` opens its own read session (it runs after the data version is read,
+        so a write meanwhile makes `put` drop its answer rather than keep a stale one).
+        Its exceptions (an `HTTPException` included) reach every request waiting on it.
+        """
+        body, version = self.lookup(key)
+        if body is not None:
+            return body
+        if version is None:  # unreadable database: no sharing, the route says why
+            return await anyio.to_thread.run_sync(compute, limiter=self._compute_limiter())
+        flight = (key, version)
+        task = self._flights.get(flight)
+        if task is None:
+            task = asyncio.ensure_future(self._compute(key, version, compute))
+            self._flights[flight] = task
+            task.add_done_callback(lambda done: self._landed(flight, done))
+        # shield: a client that hangs up must not cancel the others' answer
+        return await asyncio.shield(task)
+
+    async def _compute(self, key: Hashable, version: int, compute: Callable[[], bytes]) -> bytes:
+        body = await anyio.to_thread.run_sync(compute, limiter=self._compute_limiter())
+        self.put(key, body, version)
+        return body
+
+    def _landed(self, flight: tuple[Hashable, int], task: asyncio.Task[bytes]) -> None:
+        if self._flights.get(flight) is task:
+            del self._flights[flight]
+        if not task.cancelled():
+            task.exception()  # retrieved here too, in case every waiter hung up
+
+    def _compute_limiter(self) -> CapacityLimiter:
+        if self._limiter is None:  # made in the event loop's context (anyio needs one)
+            self._limiter = CapacityLimiter(COMPUTE_SESSIONS)
+        return self._limiter
 
     def close(self) -> None:
         with self._lock:

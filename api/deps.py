@@ -13,7 +13,7 @@ from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
-from gaitwatch.api.cache import ResponseCache
+from gaitwatch.api.cache import COMPUTE_SESSIONS, ResponseCache
 from gaitwatch.storage.db import DEFAULT_POOL_SIZE, Database
 
 
@@ -67,8 +67,9 @@ async def get_session(settings: SettingsDep) -> AsyncIterator[Session]:
 # At most this many read sessions at once, each holding a pooled connection from the
 # handler's first query until it returns (scope="function": before the response is sent);
 # the rest wait without a thread. Below the pool size, so no request times out on the pool.
+# The cached routes' misses hold up to COMPUTE_SESSIONS more (`gaitwatch.api.cache`).
 MAX_SESSIONS = 16
-assert MAX_SESSIONS + 4 <= DEFAULT_POOL_SIZE
+assert MAX_SESSIONS + COMPUTE_SESSIONS + 4 <= DEFAULT_POOL_SIZE
 SessionDep = Annotated[
     Session, Depends(get_session, scope="function", max_concurrency=MAX_SESSIONS)
 ]

@@ -11,10 +11,12 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Query, status
+from fastapi import APIRouter, HTTPException, Query, Response, status
 from fastapi.responses import HTMLResponse
+from pydantic import TypeAdapter
+from sqlalchemy.orm import Session
 
-from gaitwatch.api.deps import SessionDep, SettingsDep
+from gaitwatch.api.deps import ApiSettings, CacheDep, SessionDep, SettingsDep
 from gaitwatch.api.report_html import nightly_report_html
 from gaitwatch.api.trends import baseline_days_left, trend_data
 from gaitwatch.storage import repository
@@ -24,17 +26,40 @@ router = APIRouter(tags=["dashboard"])
 MAX_DAYS = 366
 #: The printable page has its own inline style and no script.
 REPORT_CSP = "default-src 'none'; style-src 'unsafe-inline'; img-src data:"
+#: The serialiser FastAPI would use for the handler's ``dict[str, Any]``, so the cached
+#: bytes are the ones it sent before the cache.
+_TRENDS_JSON = TypeAdapter(dict[str, Any])
 
 
-@router.get("/trends", summary="Daily medians, baseline band and flagged nights, for plots")
-def get_trends(
-    session: SessionDep,
+@router.get(
+    "/trends",
+    summary="Daily medians, baseline band and flagged nights, for plots",
+    response_model=dict[str, Any],
+)
+async def get_trends(
     settings: SettingsDep,
+    cache: CacheDep,
     days: Annotated[
         int, Query(ge=1, le=MAX_DAYS, description="how many local days, today included")
     ] = 56,
-) -> dict[str, Any]:
+) -> Response:
+    # Cached like /summary (tens of milliseconds of work; the windows move with the clock,
+    # so an answer lives at most the cache's time-to-live); async: a hit costs no thread.
     now = settings.now()
+
+    def compute() -> bytes:
+        with settings.database.session() as session:
+            data = trends(session=session, settings=settings, now=now, days=days)
+        return _TRENDS_JSON.dump_json(data, by_alias=True)
+
+    body = await cache.answer(("trends", days, now.date()), compute)
+    return Response(body, media_type="application/json")
+
+
+def trends(
+    *, session: Session, settings: ApiSettings, now: dt.datetime, days: int
+) -> dict[str, Any]:
+    """The ``/trends`` answer at ``now`` over the last ``days`` local days."""
     recent_start = now - dt.timedelta(days=settings.recent_days)
     baseline_start = recent_start - dt.timedelta(weeks=settings.baseline_weeks)
     last = now.date()

@@ -10,8 +10,9 @@ from datetime import timedelta
 from typing import Any
 
 from fastapi import APIRouter, Depends, HTTPException, Response, status
+from sqlalchemy.orm import Session
 
-from gaitwatch.api.deps import CacheDep, SessionDep, SettingsDep, known_query_only
+from gaitwatch.api.deps import ApiSettings, CacheDep, SettingsDep, known_query_only
 from gaitwatch.api.schemas import Balance
 from gaitwatch.storage import repository
 from gaitwatch.storage.reports import to_plain
@@ -25,17 +26,18 @@ router = APIRouter(tags=["balance"], dependencies=[Depends(known_query_only)])
     summary="Current balance indicator against the personal baseline",
     responses={503: {"description": "the balance indicator is not installed"}},
 )
-def get_balance(session: SessionDep, settings: SettingsDep, cache: CacheDep) -> Any:
-    body = cache.get("balance")
-    if body is None:
-        version = cache.version()
-        out = Balance.model_validate(_balance(session, settings))
-        body = out.model_dump_json(by_alias=True).encode()
-        cache.put("balance", body, version)
+async def get_balance(settings: SettingsDep, cache: CacheDep) -> Any:
+    # async: a cached answer costs no thread; a miss is computed by the cache in a thread
+    def compute() -> bytes:
+        with settings.database.session() as session:
+            out = Balance.model_validate(_balance(session, settings))
+        return out.model_dump_json(by_alias=True).encode()
+
+    body = await cache.answer("balance", compute)
     return Response(body, media_type="application/json")
 
 
-def _balance(session: SessionDep, settings: SettingsDep) -> dict[str, Any]:
+def _balance(session: Session, settings: ApiSettings) -> dict[str, Any]:
     try:
         from gaitwatch.tracker.gait.balance import assess_balance
     except ImportError:
