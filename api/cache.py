@@ -30,6 +30,8 @@ from gaitwatch.storage.db import file_identity
 
 DEFAULT_TTL_S = 10.0
 MAX_ENTRIES = 256
+#: Bytes kept in all (a page of 500 episodes is about half a megabyte).
+MAX_BYTES = 32 * 1024 * 1024
 #: Misses computed at once, each in a thread with its own read session (counted in the
 #: database pool by `gaitwatch.api.deps`); on 2 cores more would only share the same CPU.
 COMPUTE_SESSIONS = 4
@@ -93,7 +95,10 @@ class ResponseCache:
         with self._lock:
             if version is None or version != self._version:
                 return  # the database changed while the answer was computed
-            if len(self._entries) >= MAX_ENTRIES:
+            if len(body) > MAX_BYTES:
+                return
+            held = sum(len(entry[2]) for entry in self._entries.values())
+            if len(self._entries) >= MAX_ENTRIES or held + len(body) > MAX_BYTES:
                 self._entries.clear()
             self._entries[key] = (time.monotonic() + self.ttl_s, version, body)
 

@@ -8,10 +8,10 @@ import re
 from datetime import UTC, datetime, tzinfo
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, HTTPException, Path, Query, status
+from fastapi import APIRouter, Depends, HTTPException, Path, Query, Response, status
 from pydantic import AfterValidator, AwareDatetime, BeforeValidator
 
-from gaitwatch.api.deps import SessionDep, SettingsDep, known_query_only
+from gaitwatch.api.deps import CacheDep, SettingsDep, known_query_only
 from gaitwatch.api.schemas import EpisodeDetail, EpisodeOut, EpisodePage, StepOut, StrideOut
 from gaitwatch.storage import repository
 from gaitwatch.storage.models import STEP_FIELDS, STRIDE_FIELDS, Episode
@@ -83,10 +83,15 @@ def episode_out(episode: Episode, tz: tzinfo) -> dict[str, Any]:
     }
 
 
+# Both routes are async and cached like /summary (`gaitwatch.api.cache`): a page is the
+# same bytes until the database changes, and a hit costs no thread. The bytes are the
+# response model's JSON, as FastAPI wrote them before the cache.
+
+
 @router.get("", response_model=EpisodePage, summary="Episodes, newest first")
-def list_episodes(
-    session: SessionDep,
+async def list_episodes(
     settings: SettingsDep,
+    cache: CacheDep,
     since: Annotated[
         IsoDateTime | None,
         Query(description="only episodes starting at or after this (ISO 8601 with offset)"),
@@ -107,7 +112,7 @@ def list_episodes(
             "status=unmeasurable for the walks whose gait could not be measured",
         ),
     ] = None,
-) -> dict[str, Any]:
+) -> Response:
     if since is not None and until is not None and until < since:
         raise HTTPException(
             status.HTTP_422_UNPROCESSABLE_CONTENT,
@@ -122,14 +127,28 @@ def list_episodes(
                 status.HTTP_422_UNPROCESSABLE_CONTENT,
                 detail="cursor is not valid: pass the next_cursor of a previous page unchanged",
             ) from None
-    rows = repository.list_episodes(
-        session=session, since=since, until=until, limit=limit + 1, after=after, statuses=status_
-    )
-    page, more = rows[:limit], len(rows) > limit
-    return {
-        "items": [episode_out(e, settings.tz) for e in page],
-        "next_cursor": encode_cursor(page[-1]) if more else None,
-    }
+    statuses = tuple(status_) if status_ is not None else None
+
+    def compute() -> bytes:
+        with settings.database.session() as session:
+            rows = repository.list_episodes(
+                session=session,
+                since=since,
+                until=until,
+                limit=limit + 1,
+                after=after,
+                statuses=statuses,
+            )
+            page, more = rows[:limit], len(rows) > limit
+            out = {
+                "items": [episode_out(e, settings.tz) for e in page],
+                "next_cursor": encode_cursor(page[-1]) if more else None,
+            }
+            return EpisodePage.model_validate(out).model_dump_json(by_alias=True).encode()
+
+    # aware times hash by their instant, and the answer gives times in the person's zone
+    key = ("episodes", since, until, limit, after, statuses)
+    return Response(await cache.answer(key, compute), media_type="application/json")
 
 
 @router.get(
@@ -138,24 +157,33 @@ def list_episodes(
     summary="One episode with its per-step and per-stride rows",
     responses={404: {"description": "no episode with this id"}},
 )
-def get_episode(
-    session: SessionDep,
+async def get_episode(
     settings: SettingsDep,
+    cache: CacheDep,
     episode_id: Annotated[int, Path(ge=1, le=MAX_ID)],
-) -> dict[str, Any]:
-    episode = repository.get_episode(session=session, episode_id=episode_id)
-    if episode is None:
-        raise HTTPException(
-            status.HTTP_404_NOT_FOUND,
-            detail=f"no episode {episode_id}; list them with GET /api/v1/episodes",
-        )
-    return {
-        **episode_out(episode, settings.tz),
-        "steps": [StepOut(**{k: getattr(s, k) for k in STEP_FIELDS}) for s in episode.step_rows],
-        "strides": [
-            StrideOut(**{k: getattr(s, k) for k in STRIDE_FIELDS}) for s in episode.stride_rows
-        ],
-    }
+) -> Response:
+    def compute() -> bytes:
+        with settings.database.session() as session:
+            episode = repository.get_episode(session=session, episode_id=episode_id)
+            if episode is None:
+                raise HTTPException(
+                    status.HTTP_404_NOT_FOUND,
+                    detail=f"no episode {episode_id}; list them with GET /api/v1/episodes",
+                )
+            out = {
+                **episode_out(episode, settings.tz),
+                "steps": [
+                    StepOut(**{k: getattr(s, k) for k in STEP_FIELDS}) for s in episode.step_rows
+                ],
+                "strides": [
+                    StrideOut(**{k: getattr(s, k) for k in STRIDE_FIELDS})
+                    for s in episode.stride_rows
+                ],
+            }
+            return EpisodeDetail.model_validate(out).model_dump_json(by_alias=True).encode()
+
+    body = await cache.answer(("episode", episode_id), compute)
+    return Response(body, media_type="application/json")
 
 
 __all__ = ["router", "EpisodeOut"]

@@ -1,5 +1,5 @@
-"""The cached routes (``/summary``, ``/balance``, ``/trends``): answers follow every write,
-and the requests that miss at once share one computation."""
+"""The cached routes (``/summary``, ``/balance``, ``/trends``, ``/episodes``): answers follow
+every write, and the requests that miss at once share one computation."""
 
 from __future__ import annotations
 
@@ -63,7 +63,13 @@ def test_cached_answers_change_when_another_process_writes(
     api: tuple[httpx.Client, Path],
 ) -> None:
     client, path = api
-    routes = ("/api/v1/summary", "/api/v1/balance", "/api/v1/trends")
+    routes = (
+        "/api/v1/summary",
+        "/api/v1/balance",
+        "/api/v1/trends",
+        "/api/v1/episodes",
+        "/api/v1/episodes/1",
+    )
     before = {r: client.get(r) for r in routes}
     assert all(res.status_code == 200 for res in before.values())
     # asked again with nothing written: the very same bytes
@@ -71,12 +77,17 @@ def test_cached_answers_change_when_another_process_writes(
     assert before["/api/v1/summary"].json()["days"][-1]["episodes"] == 1
     assert before["/api/v1/balance"].json()["recent"]["episodes"] == 1
     assert before["/api/v1/trends"].json()["episodes"] == 1
+    assert [e["id"] for e in before["/api/v1/episodes"].json()["items"]] == [1]
+    assert client.get("/api/v1/episodes/2").status_code == 404  # a miss is not kept either
 
     _write_in_child(path, 9)
 
     assert client.get(routes[0]).json()["days"][-1]["episodes"] == 2
     assert client.get(routes[1]).json()["recent"]["episodes"] == 2
     assert client.get(routes[2]).json()["episodes"] == 2
+    assert [e["id"] for e in client.get(routes[3]).json()["items"]] == [2, 1]
+    assert client.get(routes[4]).content == before[routes[4]].content
+    assert client.get("/api/v1/episodes/2").json()["id"] == 2
 
 
 def test_misses_at_once_share_one_computation(tmp_path: Path) -> None:
