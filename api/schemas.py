@@ -115,6 +115,36 @@ class EpisodePage(BaseModel):
     next_cursor: str | None
 
 
+class CalibrationSigma(BaseModel):
+    """One standard deviation of a walker calibration's numbers."""
+
+    height_m: float | None = None
+    tilt_deg: float | None = None
+    roll_deg: float | None = None
+    focal_px: float | None = None
+
+
+class CameraCalibration(BaseModel):
+    """Where a camera's calibration comes from (`gaitwatch.daemon.auto_calibration`)."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    source: Literal["board", "walker"] | None = Field(
+        default=None,
+        description="board: the file the config names; walker: made from the walks seen; "
+        "null: not calibrated yet",
+    )
+    state: Literal["calibrated", "calibrating"]
+    file: str | None = None
+    episodes_used: int | None = Field(default=None, description="walks the walker's came from")
+    episodes_needed: int | None = Field(default=None, description="walks before it is used")
+    camera_height_m: float | None = None
+    tilt_deg: float | None = Field(default=None, description="below the horizontal")
+    roll_deg: float | None = None
+    sigma: CalibrationSigma | None = None
+    reason: str | None = Field(default=None, description="why the last walk did not calibrate")
+
+
 class CameraHealth(BaseModel):
     """One camera: its state and what it lost (counts only)."""
 
@@ -131,6 +161,7 @@ class CameraHealth(BaseModel):
     )
     reconnects: int = 0
     error: str | None = Field(default=None, description="the last problem, in words")
+    calibration: CameraCalibration | None = None
 
 
 class Health(BaseModel):

@@ -10,9 +10,10 @@ worker dispatcher, the database writer, the API server and a scheduler
 (nightly report, retention, systemd watchdog). Tracking runs in worker
 processes.
 
-Files the daemon creates: the database (and SQLite's -wal/-shm beside it)
-and the API token file. Nothing else; no frame, image or silhouette is ever
-written (logs hold counts and times only).
+Files the daemon creates: the database (and SQLite's -wal/-shm beside it),
+the API token file and, for a camera with no calibration file, its walker
+calibration TOML beside the database (`auto_calibration`). Nothing else; no
+frame, image or silhouette is ever written (logs hold counts and times only).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import cv2
 import numpy as np
 
 from gaitwatch.daemon import journal, systemd
+from gaitwatch.daemon.auto_calibration import AutoCalibration
 from gaitwatch.daemon.capture import (
     ENDED,
     ERROR,
@@ -107,6 +109,8 @@ class Daemon:
         self.queues: list[FrameQueue] = []
         self.extractors: list[SilhouetteExtractor] = []
         self.detector: EpisodeDetector | None = None
+        # cameras with no calibration file are calibrated from the walks (auto_calibration)
+        self.calibration = AutoCalibration(self.config, runtime.cameras)
         self._threads: list[threading.Thread] = []
         self._pipeline_done = threading.Event()
         self.pairer: FramePairer | None = None
@@ -152,7 +156,7 @@ class Daemon:
         tracker = dict(self.config.workers.tracker)
         tracker_config(tracker)  # refuse a bad [workers.tracker] here, not in a worker
         ctx = WorkerContext(
-            cameras=self.runtime.cameras,
+            cameras=self.calibration.cameras,
             height_m=self.config.person.height_m,
             tracker=tracker,
             log_level=logging.getLogger().getEffectiveLevel(),
@@ -190,7 +194,7 @@ class Daemon:
             )
             self.extractors.append(SilhouetteExtractor(params))
         self.detector = EpisodeDetector(
-            self.runtime.cameras,
+            self.calibration.cameras,
             self.config.episodes,
             names=[c.name for c in self.config.cameras],
         )
@@ -225,6 +229,9 @@ class Daemon:
             assert self.writer is not None and self.pool is not None
             self.writer.start()
             self.pool.start()
+            self.calibration.start(
+                put=self.writer.put, submit=self.pool.submit, set_cameras=self.pool.set_cameras
+            )
             for c in self.captures:
                 c.start()
             self._start_thread("pipeline", self._pipeline)
@@ -270,7 +277,9 @@ class Daemon:
                         break
                 continue
             masks, infos = [], []
-            for f, ext, cam in zip(frames, self.extractors, self.runtime.cameras, strict=True):
+            sizes = [(f.image.shape[1], f.image.shape[0]) for f in frames]
+            cams = self.calibration.detector_cameras(sizes, self.detector)
+            for f, ext, cam in zip(frames, self.extractors, cams, strict=True):
                 m = ext.apply(f.image)
                 if (m.shape[1], m.shape[0]) != tuple(cam.size):
                     # the calibration's resolution is what the tracker projects into
@@ -307,7 +316,8 @@ class Daemon:
                 continue
             # its row now, processing: should the daemon be killed, it is found interrupted
             self.writer.queued(result_for(ep, "processing", None))
-            self.pool.submit(ep)
+            if not self.calibration.take(ep):  # an uncalibrated camera's walk calibrates it
+                self.pool.submit(ep)
 
     def _on_result(self, result: EpisodeResult) -> None:
         assert self.writer is not None
@@ -384,15 +394,17 @@ class Daemon:
         for c in self.captures:
             if c.state == ENDED and c.stats.truncated:
                 out.append(f"camera {c.camera_name}: {c.stats.last_error}")
+        out.extend(self.calibration.problems())
         return out
 
     def health(self) -> dict[str, Any]:
         """The /health body: camera states, fps, queue depth, workers; no gait data."""
         cams = []
-        for c in self.captures:
+        for i, c in enumerate(self.captures):
             st = c.status()
             if st["state"] == STARTING:
                 st["state"] = RECONNECTING  # not delivering yet
+            st["calibration"] = self.calibration.health(i)
             cams.append(st)
         pool = self.pool.status() if self.pool is not None else {"alive": 0, "count": 0}
         problems = self.problems()
@@ -428,6 +440,7 @@ class Daemon:
             all(c.state in (ENDED, ERROR) for c in self.captures)
             and self._flushed
             and self.pool is not None
+            and not self.calibration.busy()
             and not self.pool.busy()
             and self.writer is not None
             and self.writer.pending() == 0
@@ -462,6 +475,7 @@ class Daemon:
         self.stop_event.set()
         for t in self._threads:
             t.join(timeout=10.0)
+        self.calibration.stop()  # before the pool: the walk completing a calibration is measured
         if self.pool is not None:
             self.pool.stop(timeout=self.config.workers.stop_timeout_s)
         if self.writer is not None and self.writer.ident is not None:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Literal
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
+import numpy as np
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -59,7 +60,12 @@ class BaseConfig(BaseModel):
 
 class PersonConfig(BaseConfig):
     height_m: float = Field(
-        default=1.70, ge=0.5, le=2.5, title="Height", description="the person's height in metres"
+        default=1.70,
+        ge=0.5,
+        le=2.5,
+        title="Height",
+        description="the person's height in metres; required when a camera has no calibration "
+        "(the daemon calibrates it from this person walking by)",
     )
 
 
@@ -68,7 +74,20 @@ class CameraConfig(BaseConfig):
     source: str | int = Field(
         default=0, description="device index or path, a video file, or an rtsp:// / http:// URL"
     )
-    calibration: Path = Field(..., description="calibration TOML (spec section 2)")
+    calibration: Path | None = Field(
+        default=None,
+        description="calibration TOML (spec section 2); none: the daemon calibrates the camera "
+        "from the person walking by ([walker_calibration], [person] height_m)",
+    )
+    focal_px: float | None = Field(
+        default=None, gt=0, le=100_000, description="no calibration: the focal length in pixels"
+    )
+    hfov_deg: float | None = Field(
+        default=None,
+        gt=1,
+        lt=179,
+        description="no calibration: the horizontal field of view (the camera's data sheet)",
+    )
     calibration_table: str | None = Field(
         default=None, description="table of that file; default the first"
     )
@@ -89,6 +108,25 @@ class CameraConfig(BaseConfig):
         if isinstance(v, str) and not v.strip():
             raise ValueError("must not be empty: give a device path, a file or a URL")
         return v
+
+    @model_validator(mode="after")
+    def _focal_for_walker_only(self) -> CameraConfig:
+        if self.calibration is None and self.calibration_table is not None:
+            raise ValueError(
+                f"calibration_table = {self.calibration_table!r} names a table of a calibration "
+                "file, and calibration is not set: give calibration = FILE, or remove "
+                "calibration_table (the camera is then calibrated from the walker)"
+            )
+        given = [k for k in ("focal_px", "hfov_deg") if getattr(self, k) is not None]
+        if len(given) == 2:
+            raise ValueError("give focal_px or hfov_deg, not both (hfov_deg sets the focal length)")
+        if given and self.calibration is not None:
+            raise ValueError(
+                f"{given[0]} is for a camera calibrated from the walker, and this one names "
+                f"calibration = {str(self.calibration)!r}, whose matrix gives the focal length: "
+                f"remove {given[0]}"
+            )
+        return self
 
     @model_validator(mode="after")
     def _loop_files_only(self) -> CameraConfig:
@@ -311,6 +349,33 @@ class EpisodeConfig(BaseConfig):
         return self
 
 
+class WalkerCalibrationConfig(BaseConfig):
+    """``[walker_calibration]``: how the daemon calibrates a camera that has no calibration file
+    from the walks it sees (`gaitwatch.daemon.auto_calibration`)."""
+
+    min_episodes: int = Field(
+        default=2,
+        ge=1,
+        le=50,
+        description="walks that calibrate before the camera is used to measure gait",
+    )
+    max_episodes: int = Field(
+        default=10,
+        ge=1,
+        le=200,
+        description="walks pooled at most; later walks no longer refine the calibration",
+    )
+
+    @model_validator(mode="after")
+    def _order(self) -> WalkerCalibrationConfig:
+        if self.max_episodes < self.min_episodes:
+            raise ValueError(
+                f"max_episodes ({self.max_episodes}) must be at least min_episodes "
+                f"({self.min_episodes})"
+            )
+        return self
+
+
 class LoggingConfig(BaseConfig):
     level: str = Field(default="INFO", description="DEBUG, INFO, WARNING or ERROR")
 
@@ -334,6 +399,9 @@ class DaemonConfig(BaseConfig):
     workers: WorkersConfig = Field(default_factory=lambda: WorkersConfig())
     segmentation: SegmentationConfig = Field(default_factory=lambda: SegmentationConfig())
     episodes: EpisodeConfig = Field(default_factory=lambda: EpisodeConfig())
+    walker_calibration: WalkerCalibrationConfig = Field(
+        default_factory=lambda: WalkerCalibrationConfig()
+    )
     logging: LoggingConfig = Field(default_factory=lambda: LoggingConfig())
 
     @field_validator("cameras")
@@ -348,7 +416,11 @@ class DaemonConfig(BaseConfig):
 
 @dataclass(frozen=True)
 class RuntimeConfig:
-    """The validated config plus what is derived from it (calibrated cameras, zone)."""
+    """The validated config plus what is derived from it (calibrated cameras, zone).
+
+    ``cameras[i]`` of a camera with no calibration file is a placeholder (`nominal_camera`)
+    until the daemon has calibrated it from the walker (`gaitwatch.daemon.auto_calibration`).
+    """
 
     config: DaemonConfig
     cameras: list[Camera]
@@ -402,17 +474,58 @@ def parse_config(doc: dict[str, Any], base_dir: Path | None = None) -> DaemonCon
         cfg = DaemonConfig.model_validate(doc)
     except ValidationError as exc:
         raise ConfigError(_messages(exc)) from None
+    walker = walker_problems(cfg)
+    if walker:
+        raise ConfigError(walker)
     if base_dir is None:
         return cfg
     cams = []
     for c in cfg.cameras:
-        update: dict[str, Any] = {"calibration": _resolve(base_dir, c.calibration)}
+        update: dict[str, Any] = {}
+        if c.calibration is not None:
+            update["calibration"] = _resolve(base_dir, c.calibration)
         if isinstance(c.source, str) and _is_relative_file(c.source):
             update["source"] = str(_resolve(base_dir, Path(c.source)))
         cams.append(c.model_copy(update=update))
     storage = cfg.storage.model_copy(update={"database": _resolve(base_dir, cfg.storage.database)})
     api = cfg.api.model_copy(update={"token_file": _resolve(base_dir, cfg.api.token_file)})
     return cfg.model_copy(update={"cameras": cams, "storage": storage, "api": api})
+
+
+def walker_problems(cfg: DaemonConfig) -> list[str]:
+    """What a camera with no calibration file needs: the person's height, stated (the walker
+    is the calibration's yardstick; a default would be a made-up camera), and to be the lone
+    camera (several need one world frame, which walks seen apart do not give)."""
+    missing = [i for i, c in enumerate(cfg.cameras) if c.calibration is None]
+    if not missing:
+        return []
+    out = []
+    i = missing[0]
+    name = cfg.cameras[i].name
+    if "height_m" not in cfg.person.model_fields_set:
+        out.append(
+            f"person.height_m: missing; cameras[{i}] ({name}) has no calibration, so the daemon "
+            "calibrates it from the person walking by and needs their height: add [person] "
+            "height_m = 1.72 (their height in metres), or give "
+            f"cameras[{i}].calibration (gaitwatch calibrate board / floor / walker)"
+        )
+    if len(cfg.cameras) > 1:
+        out.extend(
+            f"cameras[{k}].calibration: missing (required with several cameras): only a lone "
+            "camera is calibrated from the walker; several cameras need one world frame, so "
+            "calibrate each with gaitwatch calibrate board / floor"
+            for k in missing
+        )
+    return out
+
+
+def nominal_camera(c: CameraConfig, size: tuple[int, int] = (640, 480)) -> Camera:
+    """A placeholder for a camera with no calibration file: its focal length (``focal_px``,
+    ``hfov_deg``, else a 60-degree view) and no floor pose. Never used to measure."""
+    w, h = size
+    f = c.focal_px or 0.5 * w / np.tan(np.radians(c.hfov_deg or 60.0) / 2)
+    K = np.array([[f, 0.0, (w - 1) / 2], [0.0, f, (h - 1) / 2], [0.0, 0.0, 1.0]])
+    return Camera(c.name, (w, h), K, np.zeros(4), np.zeros(3), np.zeros(3), "walker")
 
 
 def _is_stream(source: str | int) -> bool:
@@ -436,6 +549,9 @@ def load_cameras(cfg: DaemonConfig) -> list[Camera]:
     cameras: list[Camera] = []
     for i, c in enumerate(cfg.cameras):
         key = f"cameras[{i}].calibration"
+        if c.calibration is None:
+            cameras.append(nominal_camera(c))
+            continue
         try:
             doc = tomllib.loads(read_utf8(c.calibration))
             cams = parse_calibration(doc)

@@ -334,6 +334,9 @@ def _worker_main(conn: Connection, ctx: WorkerContext, episode_fn: EpisodeFn) ->
             return
         if msg is None:
             return
+        if isinstance(msg, WorkerContext):  # the cameras changed (a walker calibration)
+            ctx = msg
+            continue
         episode: Episode = msg
         try:
             out = episode_fn(episode, ctx)
@@ -352,6 +355,7 @@ class _Worker:
     episode: Episode | None = None
     since: float = 0.0
     started: float = field(default_factory=time.monotonic)
+    ctx_version: int = 0  # the pool's context this worker holds
 
 
 class WorkerPool:
@@ -399,6 +403,7 @@ class WorkerPool:
         self._accepting = True
         self._thread: threading.Thread | None = None
         self._numbers = 0
+        self._ctx_version = 0  # bumped by set_cameras; each worker is sent the new context
         self._respawn: list[float] = []  # when each missing worker may be started again
         self._quick_deaths = 0  # consecutive workers that died soon after starting
         self.replaced = 0
@@ -420,16 +425,25 @@ class WorkerPool:
     def _spawn(self) -> _Worker:
         self._numbers += 1
         parent, child = self._mp.Pipe(duplex=True)
+        with self._lock:
+            ctx, version = self.ctx, self._ctx_version
         proc = self._mp.Process(
             target=_worker_main,
-            args=(child, self.ctx, self.episode_fn),
+            args=(child, ctx, self.episode_fn),
             name=f"gaitwatch-worker-{self._numbers}",
             daemon=True,
         )
         proc.start()
         child.close()
         logger.info("worker %d started (pid %s)", self._numbers, proc.pid)
-        return _Worker(proc, parent, self._numbers)
+        return _Worker(proc, parent, self._numbers, ctx_version=version)
+
+    def set_cameras(self, cameras: list[Camera]) -> None:
+        """Measure the episodes assigned from now on with these cameras (a camera calibrated
+        from the walker, or refined): each worker gets them before its next episode."""
+        with self._lock:
+            self.ctx = replace(self.ctx, cameras=list(cameras))
+            self._ctx_version += 1
 
     def stop(self, timeout: float = 20.0) -> None:
         """Accept no more; let queued and running episodes finish within ``timeout`` seconds,
@@ -642,7 +656,11 @@ class WorkerPool:
                 episode = self._pending.popleft()
                 w.episode = episode
                 w.since = time.monotonic()
+                ctx = self.ctx if w.ctx_version != self._ctx_version else None
+                w.ctx_version = self._ctx_version
             try:
+                if ctx is not None:
+                    w.conn.send(ctx)
                 w.conn.send(episode)
             except (OSError, BrokenPipeError, ValueError):
                 logger.warning("worker %d: could not send episode %d", w.number, episode.id)

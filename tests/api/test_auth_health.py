@@ -43,7 +43,7 @@ def test_health_is_open_and_reveals_no_gait_data(anonymous: httpx.Client, seeded
         "cameras": [
             {
                 "name": "hallway", "state": "running", "fps": 20.0, "frames": 0, "dropped": 0,
-                "corrupt": 0, "truncated": 0, "reconnects": 0, "error": None,
+                "corrupt": 0, "truncated": 0, "reconnects": 0, "error": None, "calibration": None,
             }
         ],
         "queue_depth": 1,
