@@ -19,15 +19,13 @@ import pytest
 
 from gaitwatch.daemon.app import Daemon
 from gaitwatch.daemon.auto_calibration import StandIn, state_file
-from gaitwatch.daemon.config import ConfigError, load_config
+from gaitwatch.daemon.config import ConfigError, load_config, parse_config
 from gaitwatch.daemon.scene_files import write_video
 from gaitwatch.synth.normative_walk import simulate_walk
 from gaitwatch.synth.scene import render_scene
 from gaitwatch.synth.scene_setups import look_at
 from gaitwatch.tracker.camera import Camera, parse_calibration
 from gaitwatch.tracker.walker_calibration import pose_angles
-
-pytestmark = pytest.mark.slow
 
 SIZE = (320, 240)
 FOCAL = 300.0
@@ -124,6 +122,7 @@ def _run(config: Path) -> dict:
     return health
 
 
+@pytest.mark.slow
 def test_first_walks_calibrate_the_camera_later_ones_are_measured_and_a_restart_reuses_it(
     walks: Path, tmp_path: Path
 ) -> None:
@@ -178,6 +177,7 @@ def test_first_walks_calibrate_the_camera_later_ones_are_measured_and_a_restart_
     assert c["camera_height_m"] == pytest.approx(got.center[2], abs=1e-3)
 
 
+@pytest.mark.slow
 def test_a_walk_that_cannot_calibrate_leaves_the_camera_uncalibrated_with_the_reason(
     walks: Path, tmp_path: Path
 ) -> None:
@@ -197,9 +197,9 @@ def test_a_walk_that_cannot_calibrate_leaves_the_camera_uncalibrated_with_the_re
     assert not state_file(tmp_path / "state" / "gaitwatch.db", "hallway").exists()
 
 
-def test_no_height_configured_is_refused_naming_the_key(walks: Path, tmp_path: Path) -> None:
+def test_no_height_configured_is_refused_naming_the_key(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as err:
-        load_config(_config(tmp_path, walks / "one.mp4", person=""))
+        load_config(_config(tmp_path, tmp_path / "one.mp4", person=""))
     (msg,) = err.value.messages
     assert msg.startswith("person.height_m: missing; cameras[0] (hallway) has no calibration")
     assert "height_m = 1.72" in msg
@@ -216,3 +216,34 @@ def test_stand_in_reads_a_silhouette_its_own_image_height_tall() -> None:
     assert apparent_height_m(cam, info) == pytest.approx(1.5, abs=1e-3)
     a, b = cam.floor_point(np.array([[100.0, 190.0], [150.0, 190.0]]))
     assert np.linalg.norm(b - a) == pytest.approx(0.5)
+
+
+def _doc(**camera: object) -> dict:
+    return {"person": {"height_m": 1.7}, "cameras": [{"name": "a", "source": "a.mp4", **camera}]}
+
+
+@pytest.mark.parametrize(
+    ("camera", "extra", "says"),
+    [
+        ({"calibration_table": "cam_1"}, {}, "cameras[0]: calibration_table = 'cam_1' names a"),
+        ({"calibration": "c.toml", "hfov_deg": 60.0}, {}, "remove hfov_deg"),
+        ({"focal_px": 500.0, "hfov_deg": 60.0}, {}, "give focal_px or hfov_deg, not both"),
+        ({}, {"walker_calibration": {"min_episodes": 5, "max_episodes": 3}},
+         "walker_calibration: max_episodes (3) must be at least min_episodes (5)"),
+    ],
+)  # fmt: skip
+def test_walker_calibration_keys_are_checked(camera: dict, extra: dict, says: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        parse_config({**_doc(**camera), **extra})
+    assert any(says in m for m in err.value.messages), err.value.messages
+
+
+def test_several_cameras_each_need_a_calibration_file() -> None:
+    doc = _doc(calibration="c.toml")
+    doc["cameras"].append({"name": "b", "source": "b.mp4"})
+    with pytest.raises(ConfigError) as err:
+        parse_config(doc)
+    (msg,) = err.value.messages
+    assert msg.startswith("cameras[1].calibration: missing (required with several cameras)")
+    cfg = parse_config(_doc(hfov_deg=60.0))  # a lone camera: fine, with its field of view
+    assert cfg.cameras[0].calibration is None and cfg.walker_calibration.min_episodes == 2
