@@ -44,6 +44,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+# the looseness `gaitwatch analyze` refuses in a walker calibration (one sigma), here too
+from gaitwatch.daemon.commands.analyze import MAX_SIGMA_ANGLE_DEG, MAX_SIGMA_HEIGHT_M
 from gaitwatch.daemon.config import CameraConfig, DaemonConfig
 from gaitwatch.daemon.episodes import Episode
 from gaitwatch.daemon.workers import EpisodeResult, result_for
@@ -64,9 +66,6 @@ logger = logging.getLogger(__name__)
 #: The stand-in's guess before any walk: the walker's image is this share of the frame's
 #: height (a person 0.31-0.91 of it then reads 0.9-2.6 m tall, the detector's range).
 STAND_IN_PERSON_FRACTION = 0.6
-#: The same looseness `gaitwatch analyze` refuses in a walker calibration (one sigma).
-MAX_SIGMA_HEIGHT_M = 0.12
-MAX_SIGMA_ANGLE_DEG = 2.5
 CALIBRATED_BY = "gaitwatch daemon (walker)"
 
 
