@@ -8,6 +8,8 @@ child process (``create_app`` + ``ApiServer``, as the daemon does, so the client
 share its interpreter), and runs ``--clients`` clients in one asyncio loop (httpx) for
 ``--seconds`` seconds. Each client sends one request after the other, cycling through
 the routes of ``--routes`` (default: summary, episodes, balance, health, one episode).
+Each client has a connection of its own (``--client``: an httpx client each, as separate
+browsers; ``httpx-shared``: one httpx pool for all; ``raw``: this script's lean client).
 
 After the clients stop it measures the stall: how long until ``/health`` answers again
 within 1 s. It prints one JSON line: clients, requests, requests per second, p50/p99/max
@@ -252,27 +254,39 @@ async def load(
 ) -> dict:
     import httpx
 
-    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
     out: list[tuple[str, float, str]] = []
-    async with httpx.AsyncClient(
-        base_url=base,
-        headers={"Authorization": f"Bearer {TOKEN}"},
-        timeout=timeout,
-        limits=limits,
-    ) as http:
+    headers = {"Authorization": f"Bearer {TOKEN}"}
+    if client_kind == "httpx-shared":
+        # all clients through one pool of ``clients`` connections (the script's first
+        # form): httpcore's pool then adds its own queueing, p99 about 8x p50 at 50 clients
+        limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+        pools = [httpx.AsyncClient(base_url=base, headers=headers, timeout=timeout, limits=limits)]
+    else:  # as many clients as browsers: one client, one connection each
+        pools = [
+            httpx.AsyncClient(base_url=base, headers=headers, timeout=timeout)
+            for _ in range(clients)
+        ]
+    url = httpx.URL(base)
+    raws = [RawHttp(url.host, url.port or 80, timeout) for _ in range(clients)]
 
-        async def via_httpx(path: str) -> int:
+    def via_httpx(http: httpx.AsyncClient) -> Any:
+        async def fetch(path: str) -> int:
             return (await http.get(path)).status_code
 
-        url = httpx.URL(base)
-        raws = [RawHttp(url.host, url.port or 80, timeout) for _ in range(clients)]
-        fetchers = [r.get for r in raws] if client_kind == "raw" else [via_httpx] * clients
-        t0 = time.monotonic()
-        until = t0 + seconds
-        await asyncio.gather(*(client(fetchers[k], paths, until, out, k) for k in range(clients)))
-        wall = time.monotonic() - t0
-        for raw in raws:
-            await raw.close()
+        return fetch
+
+    if client_kind == "raw":
+        fetchers = [r.get for r in raws]
+    else:
+        fetchers = [via_httpx(pools[k % len(pools)]) for k in range(clients)]
+    t0 = time.monotonic()
+    until = t0 + seconds
+    await asyncio.gather(*(client(fetchers[k], paths, until, out, k) for k in range(clients)))
+    wall = time.monotonic() - t0
+    for raw in raws:
+        await raw.close()
+    for pool in pools:
+        await pool.aclose()
     # the stall: how long after the clients stop until /health answers within 1 s
     t1 = time.monotonic()
     stall = None
@@ -317,10 +331,12 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=30.0, help="client time-out, seconds")
     ap.add_argument(
         "--client",
-        choices=("httpx", "raw"),
+        choices=("httpx", "httpx-shared", "raw"),
         default="httpx",
-        help="httpx (as before), or raw: a lean HTTP/1.1 client over asyncio streams that "
-        "leaves the shared cores to the server (see RawHttp)",
+        help="httpx: one httpx client (one connection) per simulated client, as separate "
+        "browsers are; httpx-shared: all through one httpx pool (the first form of this "
+        "script, whose pool queues requests itself); raw: a lean HTTP/1.1 client over "
+        "asyncio streams that leaves the shared cores to the server (see RawHttp)",
     )
     ap.add_argument(
         "--write-every",
