@@ -76,6 +76,11 @@ def _local_tz(name: str | None) -> ZoneInfo | Any:
     return datetime.now().astimezone().tzinfo
 
 
+#: The end of a walk whose camera stopped delivering frames, and what its row then says.
+CAMERA_LOST = "camera lost"
+CUT_BY_CAMERA = " (cut short: the camera stopped delivering frames)"
+
+
 class Daemon:
     """The running service. ``Daemon(runtime).start()``, later ``stop()``.
 
@@ -275,6 +280,16 @@ class Daemon:
                         self._dispatch(self.detector.flush("ended"))
                     if self.stop_event.wait(0.2):
                         break
+                elif self.detector.in_episode and (lost := self._cameras_lost()):
+                    # a camera stopped delivering mid-walk: the walk ends at its last frame
+                    # and is offered now, not held until the camera is back (or lost with
+                    # the daemon)
+                    logger.warning(
+                        "camera %s stopped delivering frames during a walk: the walk ends at "
+                        "its last frame",
+                        ", ".join(lost),
+                    )
+                    self._dispatch(self.detector.flush(CAMERA_LOST))
                 continue
             masks, infos = [], []
             sizes = [(f.image.shape[1], f.image.shape[0]) for f in frames]
@@ -296,6 +311,14 @@ class Daemon:
         # the daemon stops: the episode being captured ends here and is measured if time allows
         self._dispatch(self.detector.flush("shutdown"))
 
+    def _cameras_lost(self) -> list[str]:
+        """The cameras down (reconnecting, or failed) with none of their frames left to pair."""
+        return [
+            c.camera_name
+            for c, q in zip(self.captures, self.queues, strict=True)
+            if c.state in (RECONNECTING, ERROR) and not len(q)
+        ]
+
     def _pair_tolerance(self) -> float:
         fps = [c.fps for c in self.config.cameras if c.fps] or [20.0]
         return 0.5 / max(fps)
@@ -310,7 +333,8 @@ class Daemon:
                         ep,
                         "too_short",
                         f"walk of {ep.duration_s:.1f} s, shorter than "
-                        f"min_duration_s = {self.config.episodes.min_duration_s:g}",
+                        f"min_duration_s = {self.config.episodes.min_duration_s:g}"
+                        + (CUT_BY_CAMERA if ep.end_reason == CAMERA_LOST else ""),
                     )
                 )
                 continue

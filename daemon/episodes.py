@@ -25,6 +25,8 @@ An episode:
   opening) is ignored, as if nobody were seen; `JUMP_RUN` of them in a row
   mean the largest blob is now someone or something else, and the episode
   ends at the last consistent frame;
+- **ends** too when no frame at all came for `FRAME_GAP_S` (or ``lost_after_s``)
+  seconds: a camera that stalled or was reconnected does not join two walks;
 - is **split** when it reaches ``max_duration_s`` or its silhouettes reach
   ``max_memory_mb``, and goes on as a new episode;
 - is **trimmed**, when it ends, to start on the first frame on which the
@@ -61,6 +63,7 @@ UPRIGHT_ASPECT = 1.3  # silhouette height / width of someone walking (side view:
 PERSON_HEIGHT_M = (0.9, 2.6)  # apparent height at the floor point that a person can have
 MIN_WALKER_FRAC = 0.6  # of the frames over a walk's start, at least this many walker-like
 STEADY_FRAC = 0.25  # each half of the start window advances this share of its half of it
+FRAME_GAP_S = 1.0  # frames missing this long (or lost_after_s, if longer) end a walk
 
 
 @dataclass
@@ -263,6 +266,10 @@ class EpisodeDetector:
         )
         seen = any(i is not None for i in infos)
         done: list[Episode] = []
+        if self.active and t - self.active[-1].t >= max(cfg.lost_after_s, FRAME_GAP_S):
+            # no frame at all for that long (a camera that stalled or reconnected): the walk
+            # ended with its last frame, and what comes now does not continue it
+            done += self._finish("left", cut_after=self._last_seen)
         verdict = self._identity(t, infos)
         if verdict == "outlier":
             # one inconsistent frame: nobody seen, and no silhouette for the tracker

@@ -172,3 +172,22 @@ def test_one_flash_is_ignored_but_another_blob_ends_the_episode() -> None:
     eps = _run(other, cfg)
     assert eps[0].end_reason == "left"
     assert eps[0].end == pytest.approx(100.0 + 39 / FPS)
+
+
+def test_frames_missing_for_a_second_end_the_walk_and_do_not_join_two() -> None:
+    # a camera reconnected mid-walk: 2 s without any frame, and the walker is in view on
+    # both sides of the gap (walking on at 1.2 m/s meanwhile)
+    rng = np.random.default_rng(3)
+    det = EpisodeDetector([CAM], EpisodeConfig())
+    before = [100.0 + i / FPS for i in range(int(2.0 * FPS))]
+    after = [before[-1] + 2.0 + i / FPS for i in range(1, int(2.0 * FPS))]
+    eps = []
+    for t in before + after:
+        info = _info(-1.8 + 1.2 * (t - 100.0), rng)
+        eps += det.update(t, [EMPTY], [info])
+    eps += det.flush("ended")
+    assert eps, "no episode at all"
+    first = eps[0]
+    assert first.end <= before[-1] and first.end_reason == "left"
+    # no episode holds frames from both sides of the gap
+    assert all(e.end <= before[-1] or e.start >= after[0] for e in eps)
