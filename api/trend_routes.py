@@ -18,6 +18,8 @@ from sqlalchemy.orm import Session
 
 from gaitwatch.api.deps import ApiSettings, CacheDep, SessionDep, SettingsDep
 from gaitwatch.api.report_html import nightly_report_html
+from gaitwatch.api.routes.reports import IsoDate
+from gaitwatch.api.schemas import ErrorOut
 from gaitwatch.api.trends import baseline_days_left, trend_data
 from gaitwatch.storage import repository
 
@@ -29,6 +31,14 @@ REPORT_CSP = "default-src 'none'; style-src 'unsafe-inline'; img-src data:"
 #: The serialiser FastAPI would use for the handler's ``dict[str, Any]``, so the cached
 #: bytes are the ones it sent before the cache.
 _TRENDS_JSON = TypeAdapter(dict[str, Any])
+
+
+def _json_error(description: str) -> dict[str, Any]:
+    """An error answer documented as JSON, whatever the route's own media type."""
+    return {
+        "description": description,
+        "content": {"application/json": {"schema": ErrorOut.model_json_schema()}},
+    }
 
 
 @router.get(
@@ -82,13 +92,18 @@ def trends(
     "/reports/nightly/html",
     response_class=HTMLResponse,
     summary="The printable nightly report of a day (HTML with its trend plots)",
-    responses={404: {"description": "no report yet (without date)"}},
+    # its errors are JSON like every route's (the router's would be documented as HTML)
+    responses={
+        401: _json_error("missing or wrong bearer token"),
+        404: _json_error("no report yet (without date)"),
+        422: _json_error("bad parameters"),
+    },
 )
 def get_nightly_html(
     session: SessionDep,
     settings: SettingsDep,
     date: Annotated[
-        dt.date | None,
+        IsoDate | None,
         Query(description="local day YYYY-MM-DD; default the latest stored report"),
     ] = None,
 ) -> HTMLResponse:

@@ -4,15 +4,30 @@
 from __future__ import annotations
 
 import datetime as dt
-from typing import Annotated
+import re
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, HTTPException, Query, status
+from pydantic import BeforeValidator
 
 from gaitwatch.api.deps import SessionDep, known_query_only
 from gaitwatch.api.schemas import NightlyReport
 from gaitwatch.storage import repository
 
 router = APIRouter(prefix="/reports", tags=["reports"], dependencies=[Depends(known_query_only)])
+
+_ISO_DATE = re.compile(r"^\d{4}-\d{2}-\d{2}$")
+
+
+def _iso_date_text(value: Any) -> Any:
+    # pydantic would read '0' as 1970-01-01 (a Unix time); a day is YYYY-MM-DD only
+    if isinstance(value, str) and not _ISO_DATE.match(value):
+        raise ValueError(f"{value!r} is not a day YYYY-MM-DD, e.g. 2026-12-01")
+    return value
+
+
+#: A local day written YYYY-MM-DD (the query parameters ``date``).
+IsoDate = Annotated[dt.date, BeforeValidator(_iso_date_text)]
 
 
 @router.get(
@@ -24,7 +39,7 @@ router = APIRouter(prefix="/reports", tags=["reports"], dependencies=[Depends(kn
 def get_nightly(
     session: SessionDep,
     date: Annotated[
-        dt.date | None, Query(description="local day YYYY-MM-DD; default the latest report")
+        IsoDate | None, Query(description="local day YYYY-MM-DD; default the latest report")
     ] = None,
 ) -> NightlyReport:
     if date is None:

@@ -24,6 +24,8 @@ OPERATIONS = [
     "GET /api/v1/summary",
     "GET /api/v1/balance",
     "GET /api/v1/reports/nightly",
+    "GET /api/v1/trends",
+    "GET /api/v1/reports/nightly/html",
 ]
 # A schema-valid request can still name no episode (404) or hold values the schema cannot
 # express (``until`` before ``since``, a cursor the API never gave): those get the

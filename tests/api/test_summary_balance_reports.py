@@ -76,3 +76,13 @@ def test_nightly_report_by_date_latest_and_errors(client: httpx.Client, seeded: 
         response = client.get("/api/v1/reports/nightly", params={"date": bad})
         assert response.status_code == 422, bad
         assert "query parameter 'date'" in response.json()["detail"]
+
+
+@pytest.mark.parametrize("route", ["/api/v1/reports/nightly", "/api/v1/reports/nightly/html"])
+def test_a_day_is_only_yyyy_mm_dd(client: httpx.Client, route: str) -> None:
+    # pydantic alone reads '0' as 1970-01-01 and 20261210 as a Unix time
+    for bad in ("0", "20261210", "1.5", "2026-1-5", "yesterday"):
+        response = client.get(route, params={"date": bad})
+        assert response.status_code == 422, (route, bad)
+        assert response.headers["content-type"] == "application/json"
+        assert "YYYY-MM-DD" in response.json()["detail"], (route, bad)
