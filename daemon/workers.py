@@ -153,7 +153,7 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     """
     from gaitwatch.daemon.offline import log_levelling, log_view_agreement
     from gaitwatch.tracker import Tracker
-    from gaitwatch.tracker.tracker import BOUT_MIN_S, measure_bouts
+    from gaitwatch.tracker.tracker import BOUT_MIN_S, camera_centers, measure_bouts
 
     started = time.monotonic()
     T = episode.frames
@@ -174,7 +174,8 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     overlaps = [est.overlap for est in result.estimates if est is not None]
     tracked = len(overlaps)
     points, weights = uniform_time(points, weights, episode.times, episode.fps)
-    bouts = measure_bouts(points, weights, episode.fps) if tracked >= 2 else []
+    centers = camera_centers(result.cameras)
+    bouts = measure_bouts(points, weights, episode.fps, centers) if tracked >= 2 else []
     if not bouts:
         return unmeasurable(
             episode,

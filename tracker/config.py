@@ -63,7 +63,8 @@ class TrackerConfig:
     depth_gain: float = 0.3
     depth_cues: tuple[str, ...] = ("height",)  # floor, height
     depth_cue_frames: int = 5  # one camera: the cue's median over this many frames
-    depth_step_max_m: float = 0.05  # one camera: the most the cue moves the root a frame
+    depth_step_max_m: float = 0.05  # one camera: the most the cue moves the root a frame ...
+    depth_cue_agree_m: float = 0.3  # ... unless its last depth_cue_frames cues agree this well
     # Silhouette height / body height while walking (the lowest row being the near foot).
     apparent_height: float = 1.0
     # The height cue scaled by how tall the estimate's pose stands (a stooped walker).

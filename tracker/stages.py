@@ -35,6 +35,7 @@ from gaitwatch.tracker.joints import JOINT_INDEX
 from gaitwatch.tracker.likelihood import FrameObservation
 
 if TYPE_CHECKING:
+    from gaitwatch.tracker.config import TrackerConfig
     from gaitwatch.tracker.pipeline import SequenceTracker
 
 
@@ -78,8 +79,11 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     ``depth_cue_frames`` frames and the root moves at most ``depth_step_max_m``
     a frame: a silhouette that lost its legs for a frame or two (a real clip's
     fragments) reads metres off, and a walker's depth changes little from frame
-    to frame. With several cameras the others fix the depth again as soon as
-    they see, so a frame one camera sees alone takes its cue as it is.
+    to frame. Where those cues agree within ``depth_cue_agree_m`` the root goes
+    where they say: Sports2D's walker, placed 2.4 m too far when she entered half
+    seen, was walked back at 5 cm a frame over 40 frames and her walk read as turns.
+    With several cameras the others fix the depth again as soon as they see, so a
+    frame one camera sees alone takes its cue as it is.
     """
     if frame.unseen is None:
         return
@@ -111,9 +115,19 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     if moves:
         step = cfg.depth_gain * np.mean(moves, axis=0)
         length = float(np.hypot(step[0], step[1]))
-        if lone and length > cfg.depth_step_max_m:
+        if lone and length > cfg.depth_step_max_m and not _cue_agrees(tracker, cfg):
             step *= cfg.depth_step_max_m / length
         frame.shift[:2] += step
+
+
+def _cue_agrees(tracker: SequenceTracker, cfg: TrackerConfig) -> bool:
+    """Whether a lone camera's last ``depth_cue_frames`` cues agree within ``depth_cue_agree_m``:
+    then the depth is where they say (a start 3 m off is not walked back at 5 cm a frame), and
+    only a cue that jumps about (fragments) is held to ``depth_step_max_m``."""
+    seen = tracker.depth_seen.get(0)
+    if seen is None or len(seen) < cfg.depth_cue_frames:
+        return False
+    return max(seen) - min(seen) <= cfg.depth_cue_agree_m
 
 
 def pose_height_ratio(tracker: SequenceTracker) -> float:

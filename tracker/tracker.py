@@ -110,17 +110,27 @@ class TrackResult:
     def bouts(self) -> list[Bout]:
         """The walking bouts of the tracked frames, each measured (`measure_bouts`)."""
         points, weights = self.trajectories()
-        return measure_bouts(points, weights, self.fps)
+        return measure_bouts(points, weights, self.fps, camera_centers(self.cameras))
+
+
+def camera_centers(cameras: Sequence[Camera]) -> NDArray[np.float64]:
+    """(k, 3) world centres of the cameras: the gait reads a lone camera's depth as the
+    uncertain direction along its rays (`gait.floor_path`)."""
+    return np.array([c.center for c in cameras], dtype=float).reshape(-1, 3)
 
 
 def measure_bouts(
-    points: dict[str, NDArray[np.float64]], weights: NDArray[np.float64], fps: float
+    points: dict[str, NDArray[np.float64]],
+    weights: NDArray[np.float64],
+    fps: float,
+    centers: NDArray[np.float64] | None = None,
 ) -> list[Bout]:
     """Runs of tracked frames (NaN where untracked) split by gaps over `BOUT_MAX_GAP_S` and by
     leaps of the root faster than `BOUT_MAX_SPEED_MPS`, of at least `BOUT_MIN_S`, each
     measured by `gait.analyze_gait` weighed by ``weights``.
 
-    ``points`` (T, 3) per joint are sampled at the uniform rate ``fps``.
+    ``points`` (T, 3) per joint are sampled at the uniform rate ``fps``; ``centers`` are the
+    cameras' (`camera_centers`), without which a lone camera's depth wobble may read as turns.
     """
     from gaitwatch.tracker.gait import analyze_gait
 
@@ -139,7 +149,8 @@ def measure_bouts(
     out = []
     for first, last in runs:
         pts = {name: P[first : last + 1] for name, P in points.items()}
-        out.append(Bout(first, last, analyze_gait(pts, fps, weights=weights[first : last + 1])))
+        w = weights[first : last + 1]
+        out.append(Bout(first, last, analyze_gait(pts, fps, weights=w, camera_centers=centers)))
     return out
 
 

@@ -97,3 +97,32 @@ def test_a_person_lost_for_a_moment_is_found_again_at_their_depth() -> None:
     # init_depth_disagree_m=100) the model stood 1.6-2.1 m off, 1.8 m of error
     depth_off, error = track(TrackerConfig())
     assert depth_off.max() < 0.15 and error < 0.12
+
+
+def test_a_start_metres_off_in_depth_is_corrected_where_the_cue_agrees() -> None:
+    """Side view: the estimate put 2 m too far after the first frame (a real clip's walker
+    entered half seen and was placed 2.4 m off, Sports2D). The height cue agrees frame
+    after frame, so the depth goes where it says; held to ``depth_step_max_m`` a frame
+    (``depth_cue_agree_m=0``) it is still over half a metre off after 20 frames
+    (`pytest tests/tracker/test_stages.py -k metres_off`)."""
+    from gaitwatch.tracker.body_model import BodyModel
+    from gaitwatch.tracker.render import project_capsules, render_mask
+    from tests.utils.model_walk import model_walk
+
+    model, cam = BodyModel(1.72), side_view()
+    walk = model_walk(model, 22, x0=-1.0)
+    masks = [
+        render_mask(*project_capsules(cam, *model.capsules(q[None, :])), cam.size) for q in walk
+    ]
+
+    def depth_off(config: TrackerConfig) -> float:
+        tracker = SequenceTracker([cam], 1.72, config, np.random.default_rng(0))
+        tracker.step([masks[0]])
+        tracker.ipf.particles[:, 1] += 2.0  # the side view's depth is the world's y
+        for m in masks[1:]:
+            est = tracker.step([m])
+        assert est is not None
+        return abs(float(est.dof[1] - walk[-1, 1]))
+
+    assert depth_off(TrackerConfig()) < 0.25
+    assert depth_off(TrackerConfig(depth_cue_agree_m=0.0)) > 0.5

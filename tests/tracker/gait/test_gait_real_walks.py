@@ -151,3 +151,24 @@ def test_every_null_parameter_says_why() -> None:
     # A treadmill without its belt speed has timing but no scale.
     tm = analyze_gait(synthetic_walk(treadmill=True, fps=30.0).points, 30.0)
     assert tm.null_reasons["speed_mps"] == "no_scale" and tm.verdict["measurable"] is True
+
+
+def test_bouts_of_a_track_read_a_lone_cameras_depth_wobble_with_its_centre() -> None:
+    """The door's `measure_bouts` hands the cameras' centres to the gait: a side walk whose
+    depth wobbles like Sports2D's (+-0.3 m at 0.5 Hz, 10 m away) keeps its cadence and
+    speed (measured: 105.0 spm, 1.128 m/s, 0.8 s read as turning); read without the centre
+    the wobble is 4.3 s of turns and nothing is measured."""
+    from gaitwatch.tracker.tracker import measure_bouts
+
+    fps = 30.0
+    walk = synthetic_walk(fps=fps, duration_s=6.0, heading_deg=0.0, cadence_spm=105.0)
+    pts = {k: v + [0.0, -2.0, 0.0] for k, v in walk.points.items()}
+    pts = _wobbled(pts, fps, 0.3, 0.5, np.random.default_rng(3))
+    T = next(iter(pts.values())).shape[0]
+    (bout,) = measure_bouts(pts, np.ones(T), fps, CAMERA)
+    gait = bout.gait
+    assert gait.parameters["cadence_spm"] == pytest.approx(105.0, abs=2.0)
+    assert gait.parameters["speed_mps"] == pytest.approx(walk.speed, rel=0.03)
+    assert sum(b["end_frame"] - b["start_frame"] + 1 for b in gait.bouts) > 0.8 * T
+    (blind,) = measure_bouts(pts, np.ones(T), fps)
+    assert blind.gait.parameters["cadence_spm"] is None
