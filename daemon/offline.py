@@ -7,6 +7,7 @@ frame, and nothing of a frame is written anywhere.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -55,6 +56,36 @@ def check_height(height_m: float) -> float:
             f"between {MIN_HEIGHT_M} and {MAX_HEIGHT_M}"
         )
     return float(height_m)
+
+
+#: A video at most this many pixels narrower or shorter than its calibration is that camera's
+#: image cropped at its right or bottom edge by the encoder (H.264 codes 1920x1088 and may
+#: store 1920x1080: the balance clips' cam01 and cam02 against their Qualisys calibration).
+ENCODER_CROP_PX = 16
+
+
+def fit_cameras_to_videos(videos: Sequence[Path], cameras: list[Camera]) -> list[Camera]:
+    """The cameras, each at its video's size where the video is the calibrated image cropped
+    at the right or bottom edge by at most `ENCODER_CROP_PX` (the intrinsics are kept: a crop
+    there moves no pixel); any other mismatch is left for `open_videos` to refuse."""
+    if len(videos) != len(cameras):
+        return cameras
+    out = []
+    for path, cam in zip(videos, cameras, strict=True):
+        cap = cv2.VideoCapture(str(path))
+        w, h = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        cap.release()
+        dw, dh = cam.size[0] - w, cam.size[1] - h
+        if (dw, dh) != (0, 0) and 0 <= dw <= ENCODER_CROP_PX and 0 <= dh <= ENCODER_CROP_PX:
+            logger.warning(
+                "video %s is %dx%d and calibration table [%s] says %dx%d: read as the "
+                "calibrated image cropped by %d px at its right and %d px at its bottom edge "
+                "(an encoder's padding), with the calibration's intrinsics",
+                path, w, h, cam.table, cam.size[0], cam.size[1], dw, dh,
+            )  # fmt: skip
+            cam = dataclasses.replace(cam, size=(w, h))
+        out.append(cam)
+    return out
 
 
 def open_videos(
@@ -288,6 +319,7 @@ def analyze_videos(
     the number of likelihood evaluations (``likelihoods``), for the benchmark.
     """
     height_m = check_height(height_m)
+    cameras = fit_cameras_to_videos(videos, cameras)
     caps, video_fps, n_frames = open_videos(videos, cameras)
     for cap in caps:
         cap.release()

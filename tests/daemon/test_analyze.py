@@ -316,3 +316,25 @@ def test_without_calibration_several_videos_are_refused(normative_two_view_scene
     args = [*map(str, paths.videos), "--height", str(truth["height_m"])]
     assert main(["analyze", *args]) == 2
     assert "several cameras need their calibration" in capsys.readouterr().err
+
+
+def test_a_video_cropped_by_its_encoder_is_read_with_its_calibration(tmp_path: Path) -> None:
+    """The balance clips' cam01 is 1080 px wide against its calibration's 1088 (H.264 codes
+    1088 and stores 1080): up to 16 px off at the right or bottom edge, the camera is taken at
+    the video's size with the same intrinsics; a video 24 px narrower is still refused."""
+    from gaitwatch.daemon.offline import AnalyzeError, fit_cameras_to_videos, open_videos
+    from gaitwatch.synth.scene_setups import side_view
+
+    cam = side_view((320, 240))
+    for width in (312, 296):
+        write_video(tmp_path / f"w{width}.mp4", np.zeros((3, 240, width, 3), np.uint8), 20.0)
+    (fitted,) = fit_cameras_to_videos([tmp_path / "w312.mp4"], [cam])
+    assert fitted.size == (312, 240)
+    np.testing.assert_array_equal(fitted.K, cam.K)
+    np.testing.assert_allclose(fitted.center, cam.center)
+    caps, _, _ = open_videos([tmp_path / "w312.mp4"], [fitted])
+    caps[0].release()
+    (kept,) = fit_cameras_to_videos([tmp_path / "w296.mp4"], [cam])
+    assert kept.size == (320, 240)
+    with pytest.raises(AnalyzeError, match="296x240 but calibration table"):
+        open_videos([tmp_path / "w296.mp4"], [kept])
