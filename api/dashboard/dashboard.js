@@ -100,11 +100,17 @@
 
   function renderBalance(b, trends) {
     const level = $("balance-level");
-    level.textContent = LEVEL_WORDS[b.level] || b.level;
-    level.className = `level ${b.level.replace(/ /g, "-")}`;
+    const outside = trends.series.filter((s) => s.outside);
+    // a score still in the good band while walks have worsened is not "looks good" in green:
+    // the caregiver is to look at the evidence below it
+    const worsened = outside.length > 0 || b.components.some((c) => c.trend === "worse");
+    const watch = b.level === "good" && worsened;
+    level.textContent = watch ? "Balance score still good, but walking has worsened"
+      : LEVEL_WORDS[b.level] || b.level;
+    level.className = `level ${watch ? "moderate" : b.level.replace(/ /g, "-")}`;
     if (b.score !== null && b.score !== undefined) level.textContent += ` (${fmt(b.score, 0)}/100)`;
     $("balance-explanation").textContent = b.explanation;
-    const evidence = trends.series.filter((s) => s.outside).map((s) => text("li", s.outside.text));
+    const evidence = outside.map((s) => text("li", s.outside.text));
     if (!evidence.length) {
       evidence.push(text("li", "No parameter has been outside its usual range on the latest " +
                          "days."));

@@ -181,7 +181,9 @@ def test_trends_flags_and_words_from_a_month_of_walks(
     assert ys[-1] > ys[0] + 50  # SVG y grows downwards: the walks got slower
     evidence = page.locator("#evidence").inner_text()
     assert "walking speed" in evidence and "below usual for" in evidence
-    assert page.locator("#balance-level").inner_text().strip() != ""
+    # the score is still in its good band, but the month's walks have worsened: not green
+    headline = page.locator("#balance-level")
+    assert "worsened" in headline.inner_text() and "moderate" in headline.get_attribute("class")
     rows = page.locator("#episode-table tbody tr")
     assert rows.count() == 20
     assert "could not be measured" in rows.first.inner_text()  # the failed walk, newest
