@@ -74,7 +74,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.joints import JOINT_INDEX, JOINTS
-from gaitwatch.tracker.kinematics import POINT_INDEX, forward_kinematics, lengths_vector
+from gaitwatch.tracker.kinematics import (
+    POINT_INDEX,
+    forward_kinematics,
+    ground_points,
+    lengths_vector,
+)
 
 DOF_NAMES: tuple[str, ...] = (
     "root_x",
@@ -288,6 +293,8 @@ _CAPSULES: tuple[tuple[str, str, str, str], ...] = (
     ("r_foot", "r_heel_flesh", "r_toe_flesh", "r_foot"),
 )
 CAPSULE_NAMES: tuple[str, ...] = tuple(c[0] for c in _CAPSULES)
+# The points that touch the floor when grounded (`BodyModel.ground`).
+_FEET = np.array([POINT_INDEX[k] for k in ("l_heel", "r_heel", "l_toe", "r_toe")], dtype=np.intp)
 # The capsules that only the leg DOFs move (used to group renders in the IPF).
 LEG_CAPSULES: dict[str, tuple[int, ...]] = {
     side: tuple(
@@ -360,16 +367,13 @@ class BodyModel:
         fixes the depth ambiguity of a single view (a model cannot float
         nearer the camera). Results are clamped to the root_z range.
         """
-        Q = np.array(np.atleast_2d(Q), dtype=np.float64, copy=True)
-        P = self.extended_points(Q)
-        feet = [POINT_INDEX[k] for k in ("l_heel", "r_heel", "l_toe", "r_toe")]
-        low = P[:, feet, 2].min(axis=1)
-        z0 = Q[:, 2].copy()
-        Q[:, 2] = np.clip(Q[:, 2] - low, self.lower[2], self.upper[2])
-        # root_z only translates the body: the grounded points are these, raised.
-        # `capsules` reuses them when it is next asked for exactly these Q (the
-        # IPF grounds its particles and then weighs them: one kinematics pass, not two)
-        P[:, :, 2] += (Q[:, 2] - z0)[:, None]
+        Q = np.array(np.atleast_2d(Q), dtype=np.float64, copy=True, order="C")
+        # root_z = clip(root_z - lowest foot point's z) and the points raised by the
+        # change (root_z only translates the body), in one compiled pass with the
+        # kinematics. `capsules` reuses the points when it is next asked for exactly
+        # these Q (the IPF grounds its particles and then weighs them: one kinematics
+        # pass, not two)
+        P = ground_points(Q, self._lengths, _FEET, float(self.lower[2]), float(self.upper[2]))
         self._grounded = (Q.copy(), P)
         return Q
 

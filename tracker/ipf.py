@@ -36,10 +36,12 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from gaitwatch.tracker.body_model import DOF_CHAIN, DOF_INDEX, DOF_NAMES, N_DOF, BodyModel
+from gaitwatch.tracker.kinematics import clip
 
 # Standard deviation of the white noise on the R DOFs, per frame at 20 fps
 # (metres for root_x/y/z, degrees for angles). Root motion is also recentred by
@@ -298,10 +300,12 @@ class IntervalParticleFilter:
             S = S + _damped(noise, damp_axis, damp)
             Q = (S[:, None, :] + offsets[None, :, :]).reshape(-1, N_DOF)
         else:
-            Q = (S[:, None, :] + offsets[None, :, :]).reshape(-1, N_DOF)
-            noise = self.rng.standard_normal(Q.shape) * sigma
+            noise = self.rng.standard_normal((S.shape[0] * offsets.shape[0], N_DOF))
+            noise *= sigma
             noise[: offsets.shape[0]] = 0.0  # the heaviest particle's grid keeps its R
-            Q = Q + _damped(noise, damp_axis, damp)
+            # Q = clamp(S + offset + noise), in one compiled pass (`spread`)
+            Q = spread(S, offsets, _damped(noise, damp_axis, damp), self.model)
+            return self.model.ground(Q) if cfg.grounded else Q
         Q = self.model.clamp(Q)
         return self.model.ground(Q) if cfg.grounded else Q
 
@@ -318,6 +322,42 @@ class IntervalParticleFilter:
             W = np.concatenate([self.weights, np.asarray(W, dtype=np.float64)])
         self.initialise(Q, W)
         return self.estimate
+
+
+@nb.njit(cache=True)
+def _spread(S, offsets, noise, lower, upper):  # type: ignore[no-untyped-def]
+    G, D = S.shape
+    K = offsets.shape[0]  # the paper's I
+    Q = np.empty((G * K, D))
+    for g in range(G):
+        for i in range(K):
+            n = g * K + i
+            for d in range(D):
+                Q[n, d] = clip(S[g, d] + offsets[i, d] + noise[n, d], lower[d], upper[d])
+            Q[n, 3] = (Q[n, 3] + 180.0) % 360.0 - 180.0
+    return Q
+
+
+def spread(
+    S: NDArray[np.float64],
+    offsets: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    model: BodyModel,
+) -> NDArray[np.float64]:
+    """The grid of every selected particle with its noise, clamped: (G * I, 31).
+
+    Q[g I + i] = clamp(S[g] + offsets[i] + noise[g I + i]) for S (G, 31), offsets
+    (I, 31) and noise (G I, 31): `BodyModel.clamp` of the numpy broadcast, bit for bit,
+    without its three temporary (G I, 31) arrays (predict's numpy cost a fifth of the
+    IPF layer's likelihoods).
+    """
+    return _spread(  # type: ignore[no-any-return]
+        np.ascontiguousarray(S, dtype=np.float64),
+        np.ascontiguousarray(offsets, dtype=np.float64),
+        np.ascontiguousarray(noise, dtype=np.float64),
+        model.lower,
+        model.upper,
+    )
 
 
 def leg_search(

@@ -206,6 +206,73 @@ def forward_kinematics(Q: NDArray[np.float64], L: NDArray[np.float64]) -> NDArra
     return _fk_serial(Q, L)  # type: ignore[no-any-return]
 
 
+@nb.njit(cache=True, inline="always")
+def clip(x, lo, hi):  # type: ignore[no-untyped-def]
+    """``np.clip(x, lo, hi)`` of one float, bit for bit: min(max(x, lo), hi) with numpy's
+    max(a, b) = a if a > b else b (so a tie, 0.0 against -0.0, gives b), NaN kept."""
+    if x != x:
+        return x
+    t = x if x > lo else lo
+    return t if t < hi else hi
+
+
+@nb.njit(cache=True)
+def _ground_range(Q, L, feet, z_lo, z_hi, P, n0, n1):  # type: ignore[no-untyped-def]
+    """Points of Q[n0:n1] into P, then root_z set so the lowest of ``feet`` is at z = 0.
+
+    `BodyModel.ground`'s numbers, computed in place: root_z = clip(z - lowest, z_lo,
+    z_hi), and the points raised by the change (root_z only translates the body).
+    """
+    _fk_range(Q, L, P, n0, n1)
+    K = P.shape[1]
+    for n in range(n0, n1):
+        low = P[n, feet[0], 2]
+        for f in range(1, feet.shape[0]):
+            low = min(low, P[n, feet[f], 2])
+        z0 = Q[n, 2]
+        z = clip(z0 - low, z_lo, z_hi)
+        Q[n, 2] = z
+        dz = z - z0
+        for k in range(K):
+            P[n, k, 2] += dz
+
+
+@nb.njit(cache=True)
+def _ground_serial(Q, L, feet, z_lo, z_hi):  # type: ignore[no-untyped-def]
+    P = np.empty((Q.shape[0], 29, 3))
+    _ground_range(Q, L, feet, z_lo, z_hi, P, 0, Q.shape[0])
+    return P
+
+
+@nb.njit(cache=True, parallel=True)
+def _ground_parallel(Q, L, feet, z_lo, z_hi, chunks):  # type: ignore[no-untyped-def]
+    N = Q.shape[0]
+    P = np.empty((N, 29, 3))
+    size = (N + chunks - 1) // chunks
+    for c in nb.prange(chunks):
+        _ground_range(Q, L, feet, z_lo, z_hi, P, c * size, min(N, (c + 1) * size))
+    return P
+
+
+def ground_points(
+    Q: NDArray[np.float64],
+    L: NDArray[np.float64],
+    feet: NDArray[np.intp],
+    z_lo: float,
+    z_hi: float,
+) -> NDArray[np.float64]:
+    """Ground configurations Q (N, 31) in place and return their points (N, 29, 3).
+
+    root_z is set so the lowest of the ``feet`` points touches z = 0, clipped to
+    [z_lo, z_hi]; one compiled pass with the kinematics instead of four numpy passes
+    over the points (`BodyModel.ground` is the caller and states the rule).
+    """
+    threads = nb.get_num_threads()
+    if threads > 1 and Q.shape[0] >= PARALLEL_MIN:
+        return _ground_parallel(Q, L, feet, z_lo, z_hi, threads)  # type: ignore[no-any-return]
+    return _ground_serial(Q, L, feet, z_lo, z_hi)  # type: ignore[no-any-return]
+
+
 def lengths_vector(shape: object) -> NDArray[np.float64]:
     """The kernel's lengths vector from a `BodyShape`."""
     return np.array([float(getattr(shape, k)) for k in LENGTH_KEYS])

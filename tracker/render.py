@@ -444,25 +444,27 @@ def _draw_capsule(ax, ay, ar, bx, by, br, buf, roi, first, last, xs0, xs1):  # t
         # clipped to the ROI in floats (an empty row ends with x0 > x1), then made integers
         x0 = min(max(np.ceil(max(lo, xl)), xmin), xr)
         x1 = max(min(np.floor(min(hi, xr)), xmax), xl)
-        xs0[k] = np.int64(x0) - roi_x0
-        xs1[k] = np.int64(x1) - roi_x0
+        # int32, not int64: AVX2 converts four doubles to int32 at once (the loop runs
+        # on 256-bit vectors then), and the integers are ROI columns, exact in both
+        xs0[k] = np.int32(x0 - xmin)
+        xs1[k] = np.int32(x1 - xmin)
     for k in range(n):
         x0 = xs0[k]
         x1 = xs1[k]
         if x0 > x1:
             continue
-        row = buf[ylo - roi_y0 + k]
+        r = ylo - roi_y0 + k  # indexed, not sliced: a row view would be made per row
         w0 = x0 >> 6
         w1 = x1 >> 6
         lo_mask = ~_LOW[x0 & 63]
         hi_mask = _LOW[(x1 & 63) + 1]
         if w0 == w1:
-            row[w0] |= lo_mask & hi_mask
+            buf[r, w0] |= lo_mask & hi_mask
         else:
-            row[w0] |= lo_mask
+            buf[r, w0] |= lo_mask
             for w in range(w0 + 1, w1):
-                row[w] = _FULL
-            row[w1] |= hi_mask
+                buf[r, w] = _FULL
+            buf[r, w1] |= hi_mask
     return first, last
 
 
@@ -473,8 +475,8 @@ def _weigh_range(P, n0, n1, ia, ib, rA, rB, cams, rois, sils, near, nc, nm):  # 
     K = P.shape[1]
     C = ia.shape[0]
     buf = np.zeros((sils.shape[1], sils.shape[2]), np.uint64)
-    xs0 = np.empty(sils.shape[1], np.int64)
-    xs1 = np.empty(sils.shape[1], np.int64)
+    xs0 = np.empty(sils.shape[1], np.int32)
+    xs1 = np.empty(sils.shape[1], np.int32)
     uv = np.empty((K, 2))
     z = np.empty(K)
     for n in range(n0, n1):
