@@ -83,11 +83,32 @@ def _rot(axis, deg, out):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True, inline="always")
 def _chain(R, axis, deg, tmp, out):  # type: ignore[no-untyped-def]
-    """out = R @ rot(axis, deg)."""
-    _rot(axis, deg, tmp)
+    """out = R @ rot(axis, deg).
+
+    Only the rotation's non-zero entries are multiplied: the full product's terms
+    in a zero or a one are exact (x * 0 adds a zero, x * 1 is x), so this is the
+    full 3x3 product's result with a third of its arithmetic (the kinematics were
+    a sixth of the tracker's time).
+    """
+    a = deg * (np.pi / 180.0)
+    c = np.cos(a)
+    s = np.sin(a)
     for i in range(3):
-        for j in range(3):
-            out[i, j] = R[i, 0] * tmp[0, j] + R[i, 1] * tmp[1, j] + R[i, 2] * tmp[2, j]
+        r0 = R[i, 0]
+        r1 = R[i, 1]
+        r2 = R[i, 2]
+        if axis == 0:
+            out[i, 0] = r0
+            out[i, 1] = r1 * c + r2 * s
+            out[i, 2] = r1 * -s + r2 * c
+        elif axis == 1:
+            out[i, 0] = r0 * c + r2 * -s
+            out[i, 1] = r1
+            out[i, 2] = r0 * s + r2 * c
+        else:
+            out[i, 0] = r0 * c + r1 * s
+            out[i, 1] = r0 * -s + r1 * c
+            out[i, 2] = r2
 
 
 @nb.njit(cache=True, inline="always")
