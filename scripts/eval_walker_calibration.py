@@ -1,15 +1,30 @@
 """Measure `gaitwatch.tracker.walker_calibration` on rendered walks whose camera is known.
 
-Each row renders the normative walk (`gaitwatch.synth`) through one camera
-of a chosen height, tilt, roll, focal length and walking direction, segments
-the frames with the project's background subtraction (learnt from a lead-in
-of empty room, as `analyze` does) and calibrates from the silhouettes with a
-stated height off the true one. It prints a table of the errors against the
-true camera and the targets' verdict.
+Each row renders a walk (the normative walk of `gaitwatch.synth`, or a
+motion-capture trial with ``--trial``) through one camera of a chosen height,
+tilt, roll, focal length and walking direction, with the body of ``--body``
+(the default build, ``heavy``, ``thin`` or ``stooped``: bodies unlike the
+walker model), segments the frames with the project's background subtraction
+(learnt from a lead-in of empty room, as `analyze` does) and calibrates from
+the silhouettes with a stated height off the true one. It prints a table of
+the errors against the true camera, the worst errors over all rows, and the
+targets' verdict (issue 17: height 3 cm, tilt and roll 1 degree, focal 3 %).
 
-    .venv/bin/python scripts/eval_walker_calibration.py            # the table
+``--analyze`` measures the other target instead: the harness's side-view
+scenes (`scripts/evaluate.py`, distortion included, which the walker
+calibration does not know) are calibrated from their video as `analyze`
+without ``--calib`` but with ``--focal`` does (a side view cannot tell the
+focal length), then tracked with that calibration and with the true one; the
+lower-body joint errors should agree within 0.01 m.
+
+Seeds 0 and 1 are the tuning seeds; report on others (6 and 7 by convention).
+
+    .venv/bin/python scripts/eval_walker_calibration.py --seeds 6 7          # the table
+    .venv/bin/python scripts/eval_walker_calibration.py --seeds 6 --body heavy thin stooped
+    .venv/bin/python scripts/eval_walker_calibration.py --seeds 6 --trial motion_capture_walk.trc
+    .venv/bin/python scripts/eval_walker_calibration.py --analyze --seeds 6 7 \
+        --trials normative motion_capture_walk.trc --variants exact stooped-exact
     .venv/bin/python scripts/eval_walker_calibration.py --model    # the walker model's numbers
-    .venv/bin/python scripts/eval_walker_calibration.py --video V --height 1.70 [--hfov 60]
 """
 
 from __future__ import annotations
@@ -17,15 +32,15 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from gaitwatch.synth.normative_walk import simulate_walk
-from gaitwatch.synth.scene import render_scene
-from gaitwatch.synth.scene_setups import look_at
+from gaitwatch.synth.scene import BodyShape, render_scene
+from gaitwatch.synth.scene_setups import look_at, stoop, walkway_walk
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.silhouette import SilhouetteExtractor
 from gaitwatch.tracker.walker_calibration import calibrate_walker, pose_angles
@@ -54,7 +69,8 @@ CASES = (
     Case(1.0, 3.0, 0.0, 520.0, 40.0, False, 0.00),
     Case(1.3, 10.0, 1.0, 620.0, 35.0, False, -0.02),
     Case(1.8, 18.0, -1.0, 450.0, 45.0, False, 0.02),
-    Case(2.2, 25.0, 0.0, 700.0, 30.0, False, -0.01),
+    # (700 px, as before, cannot see a whole walker from 2.2 m at 25 degrees: no distance does)
+    Case(2.2, 25.0, 0.0, 420.0, 30.0, False, -0.01),
 )
 
 
@@ -69,8 +85,53 @@ def case_camera(case: Case, distance_m: float) -> Camera:
                   -R @ cam.center, cam.table)  # fmt: skip
 
 
-def render(case: Case, seconds: float, fps: float, seed: int, height_m: float = 1.72):
-    """Frames, true masks and true camera of a case (distance picked to keep the person whole)."""
+BODIES = ("default", "heavy", "thin", "stooped")
+STOOP_DEG = 20.0  # as the harness's stooped variant
+
+
+def walk_points(
+    trial: str | None, seconds: float, fps: float, heading: float, rng: np.random.Generator
+) -> tuple[dict[str, np.ndarray], float]:
+    """The walk's points along ``heading`` (radians from +x), centred on the origin, and the
+    walker's standing height: the normative walk (1.72 m) or a motion-capture trial."""
+    speed = 1.2
+    if trial is None:
+        length = speed * seconds
+        start = (-0.5 * length * np.cos(heading), -0.5 * length * np.sin(heading))
+        walk = simulate_walk(seconds, fps, height_m=1.72, speed_mps=speed, start_xy=start,
+                             heading_rad=heading, rng=rng)  # fmt: skip
+        return walk.points, 1.72
+    from gaitwatch.synth.mocap import load_trial
+    from gaitwatch.synth.scene_setups import estimate_height
+    from tests.utils.scenes import MOCAP_DIR
+
+    path = MOCAP_DIR / trial
+    if not path.is_file():
+        raise SystemExit(f"no trial {path} (needs ../shared/data beside the repository)")
+    tr = load_trial(path)
+    height = estimate_height(tr.points)
+    P = walkway_walk(tr.points, tr.fps, treadmill=tr.treadmill, fps_out=fps, seconds=seconds,
+                     height_m=height)  # fmt: skip
+    c, s = np.cos(heading), np.sin(heading)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    # the figure's standing height as evaluate.py states it: head point to the lowest foot
+    # point, plus the hair above the head point (1.1 head radii)
+    feet = np.fmin.reduce([P[f"{side}_{p}"][:, 2] for side in "lr" for p in ("heel", "toe")])
+    drawn = float(np.nanmedian(P["head"][:, 2] - feet) + 1.1 * BodyShape().scaled(height).head[2])
+    return {k: v @ rz.T for k, v in P.items()}, drawn
+
+
+def render(
+    case: Case,
+    seconds: float,
+    fps: float,
+    seed: int,
+    height_m: float = 1.72,
+    body: str = "default",
+    trial: str | None = None,
+):
+    """Frames, true masks and true camera of a case (distance picked to keep the person whole),
+    and the walker's standing height."""
     rng = np.random.default_rng(seed)
     # far enough that head and feet stay in view at this tilt and focal length
     half_v = np.arctan(0.5 * case.size[1] / case.focal)
@@ -82,15 +143,16 @@ def render(case: Case, seconds: float, fps: float, seed: int, height_m: float = 
         if low < 0.9 * half_v and high < 0.9 * half_v:
             break
         d += 0.2
+        if d > 15.0:
+            raise SystemExit(f"{case}: no distance keeps the whole walker in view")
     cam = case_camera(case, d)
-    heading = np.radians(case.walk_deg)
-    speed = 1.2
-    length = speed * seconds
-    start = (-0.5 * length * np.cos(heading), -0.5 * length * np.sin(heading))
-    walk = simulate_walk(seconds, fps, height_m=height_m, speed_mps=speed, start_xy=start,
-                         heading_rad=heading, rng=rng)  # fmt: skip
-    scene = render_scene(walk.points, [cam], rng=rng, lead_in_frames=round(fps))
-    return scene, cam, d
+    points, height = walk_points(trial, seconds, fps, np.radians(case.walk_deg), rng)
+    shape = {"heavy": BodyShape.heavy, "thin": BodyShape.thin}.get(body)
+    if body == "stooped":  # the person still states their standing height
+        points = stoop(points, STOOP_DEG)
+    scene = render_scene(points, [cam], rng=rng, body=None if shape is None else shape(height),
+                         lead_in_frames=round(fps))  # fmt: skip
+    return scene, cam, d, height
 
 
 def segment(frames: np.ndarray) -> list[np.ndarray]:
@@ -98,8 +160,43 @@ def segment(frames: np.ndarray) -> list[np.ndarray]:
     return [ext.apply(f) for f in frames]
 
 
-def evaluate(cases: tuple[Case, ...], seconds: float, fps: float, seed: int,
-             true_masks: bool) -> bool:  # fmt: skip
+def evaluate(
+    cases: tuple[Case, ...],
+    seconds: float,
+    fps: float,
+    seeds: list[int],
+    true_masks: bool,
+    bodies: list[str],
+    trial: str | None = None,
+) -> bool:
+    worst = {"h": 0.0, "tilt": 0.0, "roll": 0.0, "f": 0.0}
+    counts = {"rows": 0, "ok": 0, "refused": 0}
+    all_ok = True
+    for body in bodies:
+        for seed in seeds:
+            print(f"-- body {body}, walk {trial or 'normative'}, seed {seed} (case i: seed + i)")
+            ok = _evaluate(cases, seconds, fps, seed, true_masks, body, trial, worst, counts)
+            all_ok &= ok
+    print(
+        f"over {counts['rows']} rows: {counts['ok']} within the targets, {counts['refused']} "
+        f"refused; worst |error| of those calibrated: height {worst['h']:.1f} cm, tilt "
+        f"{worst['tilt']:.2f} deg, roll {worst['roll']:.2f} deg, focal (estimated) "
+        f"{worst['f']:.1f} %"
+    )
+    return all_ok
+
+
+def _evaluate(
+    cases: tuple[Case, ...],
+    seconds: float,
+    fps: float,
+    seed: int,
+    true_masks: bool,
+    body: str,
+    trial: str | None,
+    worst: dict[str, float],
+    counts: dict[str, int],
+) -> bool:
     print(
         f"{'cam_h':>5} {'tilt':>5} {'roll':>5} {'focal':>6} {'walk':>4} {'f?':>5} {'dH':>5} | "
         f"{'h err cm':>8} {'tilt err':>8} {'roll err':>8} {'f err %':>8} | "
@@ -107,14 +204,15 @@ def evaluate(cases: tuple[Case, ...], seconds: float, fps: float, seed: int,
     )
     all_ok = True
     for i, case in enumerate(cases):
-        scene, cam, _ = render(case, seconds, fps, seed + i)
+        scene, cam, _, height = render(case, seconds, fps, seed + i, body=body, trial=trial)
         masks = list(scene.masks[0]) if true_masks else segment(scene.frames[0])
         masks = masks[scene.lead_in_frames :]
         t0 = time.time()
+        counts["rows"] += 1
         res = calibrate_walker(
             masks,
             case.size,
-            1.72 + case.height_err,
+            round(height, 2) + case.height_err,
             focal_px=case.focal if case.focal_given else None,
         )
         took = time.time() - t0
@@ -125,6 +223,7 @@ def evaluate(cases: tuple[Case, ...], seconds: float, fps: float, seed: int,
         )
         if res.camera is None:
             print(head + f"refused: {res.refusal}")
+            counts["refused"] += 1
             all_ok = False
             continue
         tilt, roll = pose_angles(cam)
@@ -133,6 +232,9 @@ def evaluate(cases: tuple[Case, ...], seconds: float, fps: float, seed: int,
         ef = 100 * (res.focal_px / case.focal - 1)
         ok = abs(eh) <= 3 and abs(et) <= 1 and abs(er) <= 1 and abs(ef) <= 3
         all_ok &= ok
+        counts["ok"] += ok
+        for key, e in (("h", eh), ("tilt", et), ("roll", er), ("f", ef)):
+            worst[key] = max(worst[key], abs(e))
         print(
             head + f"{eh:+8.1f} {et:+8.2f} {er:+8.2f} {ef:+8.1f} | "
             f"{100 * res.sigma['height_m']:7.1f} {res.sigma['pitch_deg']:7.2f} "
@@ -144,13 +246,96 @@ def evaluate(cases: tuple[Case, ...], seconds: float, fps: float, seed: int,
     return all_ok
 
 
+def analyze_compare(
+    trials: list[str], variants: list[str], seeds: list[int], height_error_cm: float
+) -> bool:
+    """The harness's side views tracked with the walker calibration and with the true one.
+
+    The walker calibration's world (x along the walk) is mapped into the scene's by the
+    horizontal rotation and shift that put its camera onto the true camera, so the joint error
+    carries every error of the calibration (none of the person's truth is used to align)."""
+    import evaluate as harness
+
+    from gaitwatch.daemon.calibrate.walker import WalkerRefused, calibrate_from_video
+    from gaitwatch.daemon.offline import load_calibration_file
+    from gaitwatch.tracker import TrackerConfig
+
+    config = TrackerConfig()
+    all_ok = True
+    print("| trial | variant | seed | height err cm | tilt err | roll err | error true calib (m) "
+          "| error walker calib (m) | difference (m) | cadence err true / walker | "
+          "speed err true / walker |\n|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+    for trial in trials:
+        for variant in variants:
+            if trial == "normative" and variant not in ("plain", "exact"):
+                continue
+            for seed in seeds:
+                run = harness.Run(trial, "plain" if trial == "normative" else variant, "side",
+                                  seed)  # fmt: skip
+                paths, truth = harness.scene(run)
+                true_cam = load_calibration_file(paths.calibration)[0]
+                height = harness.stated_height(float(truth["height_m"]), seed, height_error_cm)
+                focal = float(true_cam.K[0, 0])  # as the camera's data sheet would give it
+                try:
+                    cams, report = calibrate_from_video(paths.videos[0], height, focal)
+                except WalkerRefused as exc:
+                    print(f"| {trial} | {variant} | {seed} | refused: {exc} |")
+                    all_ok = False
+                    continue
+                est = cams[0]
+                res = report.result
+                t_tilt, t_roll = pose_angles(true_cam)
+                to_scene = camera_alignment(est, true_cam)
+                ref = harness.evaluate(run, config, height_error_cm)
+                got = harness.evaluate(run, config, height_error_cm, cameras=cams,
+                                       to_scene=to_scene)  # fmt: skip
+                e0, e1 = ref["error_swap_m"], got["error_swap_m"]
+                diff = None if e0 is None or e1 is None else e1 - e0
+                all_ok &= diff is not None and diff <= 0.01
+                g0, g1 = ref["gait_error"], got["gait_error"]
+                print(
+                    f"| {trial} | {variant} | {seed} | "
+                    f"{100 * (res.height_m - true_cam.center[2]):+.1f} | "
+                    f"{res.pitch_deg - t_tilt:+.2f} | {res.roll_deg - t_roll:+.2f} | "
+                    f"{harness._fmt(e0)} | {harness._fmt(e1)} | "
+                    f"{'-' if diff is None else f'{diff:+.3f}'} | "
+                    f"{harness._fmt(g0['cadence_spm'], 1)} / "
+                    f"{harness._fmt(g1['cadence_spm'], 1)} | "
+                    f"{harness._fmt(g0['speed_mps'])} / {harness._fmt(g1['speed_mps'])} |",
+                    flush=True,
+                )
+    print(f"target (joint error with the walker calibration within 0.01 m of the true one's): "
+          f"{'met' if all_ok else 'NOT met'}")  # fmt: skip
+    return all_ok
+
+
+def camera_alignment(est: Camera, true: Camera):
+    """Points (N, 3) of ``est``'s world into ``true``'s: the rotation about the vertical and the
+    horizontal shift that put ``est``'s centre and viewing direction onto ``true``'s."""
+
+    def heading(cam: Camera) -> float:
+        z = cam.R[2]  # the optical axis in the world
+        return float(np.arctan2(z[1], z[0]))
+
+    a = heading(true) - heading(est)
+    c, s = np.cos(a), np.sin(a)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    shift = true.center - rz @ est.center
+    shift[2] = 0.0  # the floor is z = 0 in both
+
+    def to_scene(points: np.ndarray) -> np.ndarray:
+        return points @ rz.T + shift
+
+    return to_scene
+
+
 def model_numbers(seed: int) -> None:
     """The walker model's constants: the head top's height and the lowest point's near edge."""
     from gaitwatch.tracker.walker_calibration import ends_along, silhouette_outlines
 
     for walk_deg in (0.0, 30.0, 60.0):
         case = Case(1.3, 5.0, 0.0, 550.0, walk_deg, True, 0.0)
-        scene, cam, _ = render(case, 5.0, 20.0, seed)
+        scene, cam, _, _ = render(case, 5.0, 20.0, seed)
         outlines = silhouette_outlines(list(scene.masks[0]))
         head, foot = ends_along(outlines, np.tile([0.0, -1.0], (len(outlines.hulls), 1)))
         P = scene.points
@@ -179,7 +364,36 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--fps", type=float, default=20.0)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=[0],
+        help="case i renders with seed + i; 0 and 1 were tuned on",
+    )
+    ap.add_argument("--body", nargs="+", default=["default"], choices=BODIES)
+    ap.add_argument(
+        "--give-focal",
+        action="store_true",
+        help="give every case its focal length (the pose alone, on the oblique walks too)",
+    )
+    ap.add_argument(
+        "--trial",
+        help="a motion-capture trial in ../shared/data/mocap instead of the normative walk",
+    )
+    ap.add_argument(
+        "--analyze",
+        action="store_true",
+        help="joint error of tracking with the walker calibration against the true",
+    )
+    ap.add_argument("--trials", nargs="+", default=["normative"], help="with --analyze")
+    ap.add_argument(
+        "--variants",
+        nargs="+",
+        default=["exact"],
+        help="with --analyze (evaluate.py's: exact, heavy-exact, thin-exact, stooped-exact)",
+    )
+    ap.add_argument("--height-error-cm", type=float, default=2.0, help="with --analyze")
     ap.add_argument(
         "--true-masks", action="store_true", help="the renderer's masks, no segmentation"
     )
@@ -187,12 +401,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", type=int, nargs="*", help="case numbers to run")
     args = ap.parse_args(argv)
     if args.model:
-        model_numbers(args.seed)
+        model_numbers(args.seeds[0])
         return 0
+    if args.analyze:
+        ok = analyze_compare(args.trials, args.variants, args.seeds, args.height_error_cm)
+        return 0 if ok else 1
     cases = CASES if not args.only else tuple(CASES[i] for i in args.only)
-    return 0 if evaluate(cases, args.seconds, args.fps, args.seed, args.true_masks) else 1
+    if args.give_focal:
+        cases = tuple(replace(c, focal_given=True) for c in cases)
+    ok = evaluate(cases, args.seconds, args.fps, args.seeds, args.true_masks, args.body,
+                  args.trial)  # fmt: skip
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.utils
+    sys.path.insert(0, str(Path(__file__).resolve().parent))  # evaluate.py, the harness
     sys.exit(main())

@@ -32,7 +32,7 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,6 +46,7 @@ from gaitwatch.daemon.offline import analyze_videos, load_calibration_file  # no
 from gaitwatch.daemon.scene_files import mocap_scene_files  # noqa: E402
 from gaitwatch.synth.accuracy import lower_body_error  # noqa: E402
 from gaitwatch.tracker import TrackerConfig  # noqa: E402
+from gaitwatch.tracker.camera import Camera  # noqa: E402
 from gaitwatch.tracker.gait import analyze_gait  # noqa: E402
 from gaitwatch.tracker.joints import LOWER_BODY, mirror_name  # noqa: E402
 from tests.utils.scenes import (  # noqa: E402
@@ -64,6 +65,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "thin": {"calibration_error": True, "body": "thin"},
     "stooped": {"calibration_error": True, "stoop_deg": 20.0},
     "far": {"calibration_error": True, "distance_m": 7.0, "seconds": 10.0},
+    # the true calibration on bodies unlike the model's: the baseline of a calibration that
+    # comes from elsewhere (`scripts/eval_walker_calibration.py --analyze`)
+    "heavy-exact": {"body": "heavy"},
+    "thin-exact": {"body": "thin"},
+    "stooped-exact": {"stoop_deg": 20.0},
 }
 GAIT_KEYS = ("cadence_spm", "speed_mps", "step_length_m", "stride_length_m", "double_support_pct")
 
@@ -90,14 +96,18 @@ def scene(run: Run) -> tuple[Any, dict[str, Any]]:
         raise SystemExit(f"no trial {path} (needs ../shared/data beside the repository)")
     seconds = opts.pop("seconds", 6.0)
     key = (
-        f"eval-{path.stem}-{run.variant}-{run.setup}-{seconds:g}s-seed{run.seed}"
-        f"-v{RENDER_VERSION}"
+        f"eval-{path.stem}-{run.variant}-{run.setup}-{seconds:g}s-seed{run.seed}-v{RENDER_VERSION}"
     )
     plates = MOCAP_DIR / FORCE_PLATES[path.stem] if path.stem in FORCE_PLATES else None
     return _cached(
         key,
         lambda out: mocap_scene_files(
-            path, out, setup=run.setup, seconds=seconds, seed=run.seed, force_plates=plates,
+            path,
+            out,
+            setup=run.setup,
+            seconds=seconds,
+            seed=run.seed,
+            force_plates=plates,
             **opts,
         ),  # fmt: skip
     )
@@ -109,14 +119,24 @@ def stated_height(drawn_m: float, seed: int, error_cm: float) -> float:
     return round(drawn_m + rng.uniform(-error_cm, error_cm) / 100.0, 2)
 
 
-def evaluate(run: Run, config: TrackerConfig, height_error_cm: float) -> dict[str, Any]:
+def evaluate(
+    run: Run,
+    config: TrackerConfig,
+    height_error_cm: float,
+    *,
+    cameras: list[Camera] | None = None,
+    to_scene: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> dict[str, Any]:
+    """One run's numbers. ``cameras``: track with these instead of the scene's calibration
+    file (a walker calibration, say); ``to_scene`` maps their world's points (N, 3) into the
+    scene's world for scoring (the file's cameras still decide what is in view)."""
     paths, truth = scene(run)
     cams = load_calibration_file(paths.calibration)
     height = stated_height(float(truth["height_m"]), run.seed, height_error_cm)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     result = analyze_videos(
-        paths.videos, cams, height, tracker_config=config,
+        paths.videos, cameras or cams, height, tracker_config=config,
         rng=np.random.default_rng(run.seed), timings=timings,
     )  # fmt: skip
     took = time.perf_counter() - t0
@@ -127,6 +147,8 @@ def evaluate(run: Run, config: TrackerConfig, height_error_cm: float) -> dict[st
         if f["index"] < n:
             for k, v in f["points"].items():
                 est[k][f["index"]] = v
+    if to_scene is not None:
+        est = {k: to_scene(v) for k, v in est.items()}
     # in view: the sacrum within every camera's image, 5 % from its edges (two views are
     # scored where both see the person; a frame seen by one is a one-view frame)
     in_view = np.isfinite(true_pts["sacrum"][:, 0])
@@ -222,18 +244,30 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--trials", nargs="+", default=["normative"],
-                    help="trial file names in ../shared/data/mocap, 'normative', or 'all'")
+    ap.add_argument(
+        "--trials",
+        nargs="+",
+        default=["normative"],
+        help="trial file names in ../shared/data/mocap, 'normative', or 'all'",
+    )
     ap.add_argument("--variants", nargs="+", default=["plain"], choices=sorted(VARIANTS))
     ap.add_argument("--setups", nargs="+", default=["side", "two"], choices=["side", "two"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[6, 7])
     ap.add_argument("--height-error-cm", type=float, default=2.0)
-    ap.add_argument("--config", type=json.loads, default={},
-                    help="TrackerConfig fields as JSON, e.g. '{\"retrack_frames\": 0}'")
+    ap.add_argument(
+        "--config",
+        type=json.loads,
+        default={},
+        help="TrackerConfig fields as JSON, e.g. '{\"retrack_frames\": 0}'",
+    )
     ap.add_argument("--jsonl", type=Path, help="append every run's numbers to this file")
     ap.add_argument("--markdown", type=Path, help="write the table to this file")
-    ap.add_argument("--from-jsonl", type=Path, nargs="+",
-                    help="tabulate runs stored by --jsonl instead of running any")
+    ap.add_argument(
+        "--from-jsonl",
+        type=Path,
+        nargs="+",
+        help="tabulate runs stored by --jsonl instead of running any",
+    )
     args = ap.parse_args(argv)  # fmt: skip
     if args.from_jsonl:
         stored = [json.loads(line) for f in args.from_jsonl for line in f.read_text().splitlines()]
