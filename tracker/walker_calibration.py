@@ -28,9 +28,22 @@ Model of one frame (world: metres, z up, floor z = 0):
 B is the foot pixel's floor point moved back by delta, so the unknowns are
 f, pitch, roll and the camera height alone; least squares on the head-top
 reprojection (a robust loss: a raised arm, a segmentation slip) refines a
-start found by trying focal lengths over a grid. The spread of a block
-bootstrap over frames is the uncertainty; the height's includes the stated
-height's own.
+start found by trying focal lengths over a grid.
+
+What the points are read from, since a square-on side view tells the tilt
+only by how the head-foot lines converge (a pixel of lean at the image's
+side is most of a degree): the head's column is the centre of the
+silhouette's top rows (`HEAD_BAND`), its top read along the fitted camera's
+own verticals (`VERTICAL_PASSES`); the body's centroid is moved to the image
+of its axis (`body_centres`: the near side looks larger); and head and foot
+points are averaged over one step (`step_frames`, `smooth_over`), so the
+swinging limbs' lean averages out.
+
+The uncertainty is the spread of a block bootstrap over frames, the stated
+height's share, and the walker model's own (`_model`: how far the camera
+moves when the near edge, the head-top height or the lines' lean across the
+image are off by what they were measured to vary on rendered walks), which
+every frame shares and no resampling shows.
 
 World frame of the result (spec section 2): z up, floor z = 0, x along the
 direction of travel, the origin on the walked line at the point nearest the
@@ -47,7 +60,7 @@ Recommended use::
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -67,6 +80,28 @@ HEAD_TOP_FRACTION = 0.988
 #: at 60 degrees, for 1.72 m).
 NEAR_EDGE_ACROSS = 0.056
 NEAR_EDGE_ALONG = 0.125
+
+#: Top share of the silhouette's rows whose pixels' mean is the head's centre across: the head
+#: and hair alone, which neither arms nor legs reach. Its column is steadier than the hull's top
+#: corner (hair and head turn with the view): off the true head vertical by 0.3-1.2 px (sd)
+#: against 1.1-2.3 px for the top corner on eight rendered side views
+#: (`scripts/eval_walker_calibration.py`, tuning seeds; docs/tracker-decisions.md).
+HEAD_BAND = 0.08
+#: Passes that read the head top again along the fitted camera's own verticals.
+VERTICAL_PASSES = 2
+#: The walker model's own uncertainty, which enters the calibration's sigma (`_model`): the
+#: lowest point's near edge read 0.108-0.147 H against the model's 0.094-0.110 H on twelve
+#: oblique rendered walks; the head top 0.984-0.990 H; and the head-foot lines lean, across
+#: the image, up to 1 px per 100 px from the centre off the true verticals on rendered side
+#: views (the body's near side looks the larger). `scripts/eval_walker_calibration.py`,
+#: tuning seeds; docs/tracker-decisions.md.
+#: How much nearer the camera than the body's axis its silhouette's centroid lies
+#: (`body_centres`): on 24 rendered walks (tuning seeds 0, 10, 20, focal given) 0 left the
+#: camera 4.2 cm low on average (rms 4.9 cm); 0.01 m read rms 3.0, 0.015 m 2.8, 0.02 m 3.3 cm.
+CENTROID_NEAR_M = 0.015
+MODEL_EDGE_REL = 0.3
+MODEL_TOP_REL = 0.003
+MODEL_RAMP_PX = 1.0
 
 MIN_FRAMES = 12  # whole silhouettes needed; fewer is too few gait phases to average
 MIN_PERSON_PX = 40  # a silhouette shorter than this (rows) is too far to measure
@@ -92,6 +127,9 @@ class Outlines:
     walks : (N,) int ndarray or None
         Which walk each silhouette belongs to, for outlines pooled over several
         walks (`pool_outlines`); None: one walk.
+    heads : (N, 2) ndarray or None
+        Pixel centre of each silhouette's top `HEAD_BAND` of rows (the head);
+        None: not read (the hull's top corner stands in).
     """
 
     hulls: list[Array]
@@ -102,6 +140,7 @@ class Outlines:
     cut_side: int = 0
     seen: int = 0
     walks: NDArray[np.int64] | None = None
+    heads: Array | None = None
 
 
 def pool_outlines(walks: Sequence[Outlines]) -> Outlines:
@@ -111,13 +150,16 @@ def pool_outlines(walks: Sequence[Outlines]) -> Outlines:
     if not walks:
         raise ValueError("no walks to pool")
     labels = [np.full(len(o.hulls), k, np.int64) for k, o in enumerate(walks)]
+    heads = None
+    if all(o.heads is not None for o in walks):
+        heads = np.concatenate([np.asarray(o.heads).reshape(-1, 2) for o in walks])
     return Outlines(
         [h for o in walks for h in o.hulls],
         np.concatenate([o.centroids.reshape(-1, 2) for o in walks]),
         np.concatenate([o.frames for o in walks]),
         sum(o.cut_top for o in walks), sum(o.cut_bottom for o in walks),
         sum(o.cut_side for o in walks), sum(o.seen for o in walks),
-        np.concatenate(labels),
+        np.concatenate(labels), heads,
     )  # fmt: skip
 
 
@@ -173,9 +215,10 @@ def silhouette_outlines(
     frames say which border. Masks are read one at a time (a generator keeps
     one frame in memory); a mask whose shape is not ``size`` (width, height)
     is a ValueError. The hull keeps every extreme point, so the head top and
-    the feet can be read along any image direction later (`ends_along`).
+    the feet can be read along any image direction later (`ends_along`); the
+    head's centre across is kept too (`HEAD_BAND`).
     """
-    hulls, cents, idx = [], [], []
+    hulls, cents, idx, heads = [], [], [], []
     cut_top = cut_bottom = cut_side = seen = 0
     for i, mask in enumerate(masks):
         if mask is None:
@@ -213,30 +256,51 @@ def silhouette_outlines(
         hulls.append(hull + [x0, y0])
         cents.append(cents_cc[k])
         idx.append(i)
+        band = max(1, round(HEAD_BAND * h))
+        hy, hx = np.nonzero(sub[:band])
+        heads.append((x0 + float(hx.mean()), y0 + float(hy.mean())))
     return Outlines(
         hulls, np.asarray(cents, np.float64).reshape(-1, 2), np.asarray(idx, np.int64),
-        cut_top, cut_bottom, cut_side, seen,
+        cut_top, cut_bottom, cut_side, seen, None, np.asarray(heads, np.float64).reshape(-1, 2),
     )  # fmt: skip
 
 
-def ends_along(outlines: Outlines, up: Array, tol_px: float = 1.0) -> tuple[Array, Array]:
+def ends_along(
+    outlines: Outlines,
+    up: Array,
+    tol_px: float = 1.0,
+    vertical: Array | None = None,
+    centroids: Array | None = None,
+) -> tuple[Array, Array]:
     """Head-top and foot points (N, 2) of each silhouette, ``up`` (N, 2) the unit direction
-    its extremes are read along (image up, (0, -1), in `calibrate_walker`).
+    its foot is read along (image up, (0, -1), in `calibrate_walker`) and ``vertical`` (N, 2)
+    the one its head top is read along (default ``up``; the fitted camera's image of the
+    vertical through the head in `calibrate_outlines`), ``centroids`` (N, 2) the body's
+    centres to use instead of `Outlines.centroids` (`body_centres`).
 
-    The head top is the hull's extreme along ``up`` (corners within ``tol_px``
-    averaged). The foot point is where the axis from the head top through the
-    centroid (the swinging arms and legs average out there; the lowest foot is
-    up to half a step ahead of or behind the body) meets the line across
-    ``up`` through the lowest extreme. (Reading the extremes along the fitted
-    camera's verticals instead was tried: on four side views of
-    `scripts/eval_walker_calibration.py` the tilt error grew from 0.0-2.7 to
-    1.0-1.7 degrees, the worst case aside.)
+    The head top is the hull's extreme along ``vertical``, on the line along it
+    through the head's centre (`Outlines.heads`; without them, the hull's
+    corners within ``tol_px`` of the extreme, averaged). The foot point is
+    where the axis from the head top through the centroid (the swinging arms
+    and legs average out there; the lowest foot is up to half a step ahead of
+    or behind the body) meets the line across ``up`` through the lowest
+    extreme. (Reading the foot along the fitted verticals too was tried: on
+    twelve rendered views the height error grew, 3.0 -> 6.6 cm rms; see
+    docs/tracker-decisions.md.)
     """
     heads = np.empty((len(outlines.hulls), 2))
     feet = np.empty_like(heads)
-    for i, (hull, c, e) in enumerate(zip(outlines.hulls, outlines.centroids, up, strict=True)):
+    vert = up if vertical is None else vertical
+    cents = outlines.centroids if centroids is None else centroids
+    for i, (hull, c, e, v) in enumerate(zip(outlines.hulls, cents, up, vert,
+                                            strict=True)):  # fmt: skip
+        pv = hull @ v
+        if outlines.heads is not None:
+            centre = outlines.heads[i]
+            top = centre + (float(pv.max()) - float(centre @ v)) * v
+        else:
+            top = hull[pv >= pv.max() - tol_px].mean(axis=0)
         proj = hull @ e
-        top = hull[proj >= proj.max() - tol_px].mean(axis=0)
         low = float(proj.min())
         axis = c - top
         along = float(axis @ e)  # negative: the centroid is below the top
@@ -244,6 +308,89 @@ def ends_along(outlines: Outlines, up: Array, tol_px: float = 1.0) -> tuple[Arra
         heads[i] = top
         feet[i] = top + t * axis
     return heads, feet
+
+
+def body_centres(outlines: Outlines, f: float, c: Array, height_m: float) -> Array:
+    """The silhouettes' centroids (N, 2) moved to the image of the body's axis.
+
+    The body's near side is nearer the camera, so it is drawn larger and hides
+    the far side: the centroid is the image of a point `CENTROID_NEAR_M` nearer
+    than the axis, pushed away from the image centre by that share of the
+    depth (seen at the image's side, the head-foot lines would lean outward
+    and the tilt come out short). The depth is read off the silhouette's
+    height, f times the height over it.
+    """
+    rows = np.array([np.ptp(h[:, 1]) for h in outlines.hulls])
+    depth = f * height_m / np.maximum(rows, 1.0)
+    k = CENTROID_NEAR_M / depth
+    return outlines.centroids - (outlines.centroids - c) * k[:, None]
+
+
+def image_verticals(f: float, c: Array, R: Array, points: Array) -> Array:
+    """Unit image directions (N, 2) of world up at ``points`` (N, 2) for a camera of focal f,
+    principal point c and world -> camera rotation R: toward the vertical vanishing point
+    (away from it where that point lies below), each pointing up the image."""
+    V = np.array([[f, 0.0, c[0]], [0.0, f, c[1]], [0.0, 0.0, 1.0]]) @ R @ np.array([0.0, 0.0, 1.0])
+    d = V[:2][None, :] - points * V[2]
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+    return d * np.where(d[:, 1:2] > 0, -1.0, 1.0)
+
+
+def step_frames(outlines: Outlines, across: Array) -> int:
+    """Frames per step (1: not found): the first clear peak of the autocorrelation of the
+    feet's spread across the image (legs apart, then together, once a step), per walk.
+
+    The peak must lie between 4 frames and a third of the walk and reach a fifth of
+    the spread's variance; a walk seen end-on or too short gives 1 (no smoothing).
+    """
+    if not outlines.hulls:
+        return 1
+    labels = np.zeros(len(outlines.hulls), np.int64) if outlines.walks is None else outlines.walks
+    spread = np.empty(len(outlines.hulls))
+    for i, hull in enumerate(outlines.hulls):
+        y = hull[:, 1]
+        low = hull[y >= y.max() - 0.08 * (y.max() - y.min())]  # the feet's rows
+        spread[i] = np.ptp(low @ across)
+    num = np.zeros(1)
+    den = np.zeros(1)
+    for k in np.unique(labels):
+        fr = outlines.frames[labels == k]
+        grid = np.arange(fr.min(), fr.max() + 1)
+        sig = np.interp(grid, fr, spread[labels == k])
+        if sig.size > 30:  # the slow change of size with depth is not the gait
+            sig = sig - np.convolve(sig, np.ones(15) / 15, mode="same")
+        else:
+            sig = sig - sig.mean()
+        n = sig.size
+        if num.size < n // 3:
+            num = np.pad(num, (0, n // 3 - num.size))
+            den = np.pad(den, (0, n // 3 - den.size))
+        for lag in range(min(n // 3, num.size)):
+            num[lag] += float(np.dot(sig[: n - lag], sig[lag:]))
+            den[lag] += n - lag
+    ac = num / np.maximum(den, 1)
+    for lag in range(4, ac.size - 1):
+        if ac[lag] >= ac[lag - 1] and ac[lag] >= ac[lag + 1] and ac[lag] > 0.2 * ac[0]:
+            return lag
+    return 1
+
+
+def smooth_over(frames: NDArray[np.int64], walks: NDArray[np.int64] | None, points: Array,
+                period: int) -> Array:  # fmt: skip
+    """Each point (N, 2) averaged with those of its walk over one ``period`` of frames centred
+    on it (an even period takes its two end frames at half weight): over a whole step the lean
+    of the swinging arms and legs averages out of the head-foot lines."""
+    if period <= 1:
+        return points
+    labels = np.zeros(len(frames), np.int64) if walks is None else walks
+    half = period / 2.0
+    out = np.empty_like(points)
+    for i in range(len(frames)):
+        lag = np.abs(frames - frames[i])
+        wts = np.where(lag < half, 1.0, np.where(lag == half, 0.5, 0.0))
+        wts = wts * (labels == labels[i])
+        out[i] = wts @ points / wts.sum()
+    return out
 
 
 # ---------------------------------------------------------------- geometry
@@ -329,6 +476,7 @@ class _Problem:
     height_m: float
     dist: Array | None
     travel: Array | None = None  # unit (N, 2) direction of travel of each frame's walk
+    edge_scale: float = 1.0  # the near edge's share of `near_edge_m` (its uncertainty: `_model`)
 
     def bases(self, f: float, R: Array, h: float) -> Array:
         """Floor points B (N, 3) under the body axis: the foot's floor point moved back by delta."""
@@ -336,7 +484,7 @@ class _Problem:
         n = F[:, :2] / np.linalg.norm(F[:, :2], axis=1, keepdims=True)
         cos_along = np.zeros(len(F)) if self.travel is None else np.sum(n * self.travel, axis=1)
         B = F.copy()
-        B[:, :2] += near_edge_m(self.height_m, cos_along)[:, None] * n
+        B[:, :2] += self.edge_scale * near_edge_m(self.height_m, cos_along)[:, None] * n
         return B
 
     def residuals(self, x: Array) -> Array:
@@ -471,10 +619,12 @@ def _bootstrap(
     f_scale: float,
     rng: np.random.Generator,
     n: int,
+    window: int = 1,
 ) -> Array:
-    """Solutions (n, 5) over moving-block resamples of the frames (gait phases are correlated)."""
+    """Solutions (n, 5) over moving-block resamples of the frames (gait phases are correlated,
+    and smoothed points over ``window`` frames more so)."""
     N = prob.head.shape[0]
-    block = max(3, N // 8)
+    block = max(3, N // 8, window)
     out = []
     for _ in range(n):
         starts = rng.integers(0, max(1, N - block + 1), size=int(np.ceil(N / block)))
@@ -490,6 +640,23 @@ def _bootstrap(
         )
         xb, _ = _fit(sub, x, _free(focal, focal is not None), f_scale)
         out.append(xb)
+    return np.array(out)
+
+
+def _model(prob: _Problem, x: Array, focal: float | None, f_scale: float) -> Array:
+    """How far (k, 5) the solution moves when each constant of the walker model is off by its
+    own uncertainty (`MODEL_EDGE_REL`, `MODEL_TOP_REL`, `MODEL_RAMP_PX`), either way: what no
+    resampling of the frames can show, since every frame shares it."""
+    ramp = MODEL_RAMP_PX * (prob.head[:, 0] - prob.c[0]) / 100.0
+    out = []
+    for sign in (-1.0, 1.0):
+        for sub in (
+            replace(prob, edge_scale=1.0 + sign * MODEL_EDGE_REL),
+            replace(prob, height_top=prob.height_top * (1.0 + sign * MODEL_TOP_REL)),
+            replace(prob, head=prob.head + np.stack([sign * ramp, 0.0 * ramp], axis=1)),
+        ):
+            xs, _ = _fit(sub, x, _free(focal, focal is not None), f_scale)
+            out.append(xs - x)
     return np.array(out)
 
 
@@ -685,16 +852,32 @@ def calibrate_outlines(
         )
     c = np.array([(w - 1) / 2.0, (h - 1) / 2.0])
     dvec = None if dist is None else np.asarray(dist, np.float64)
-    prob = _Problem(head, foot, c, HEAD_TOP_FRACTION * height_m, height_m, dvec)
+    step = step_frames(ends, across)
+
+    def problem(head: Array, foot: Array) -> _Problem:
+        head = smooth_over(ends.frames, ends.walks, head, step)
+        foot = smooth_over(ends.frames, ends.walks, foot, step)
+        return _Problem(head, foot, c, HEAD_TOP_FRACTION * height_m, height_m, dvec)
+
+    prob = problem(head, foot)
     f_scale = max(0.5, 0.004 * float(np.median(rows)))  # px; a few mm of the person
     x = _solve(prob, focal_px, w, f_scale, ends.walks)
+    for _ in range(VERTICAL_PASSES):
+        # a tilted camera's verticals lean by up to 15 degrees at the image's sides: the
+        # head's top read straight up the image is then off its axis
+        up_v = image_verticals(float(np.exp(x[0])), c, rotation(x[1], x[2]), head)
+        cents = body_centres(ends, float(np.exp(x[0])), c, height_m)
+        head, foot = ends_along(ends, np.tile([0.0, -1.0], (n, 1)), vertical=up_v,
+                                centroids=cents)  # fmt: skip
+        prob = problem(head, foot)
+        x = _solve(prob, focal_px, w, f_scale, ends.walks)
     f, pitch, roll, cam_h = float(np.exp(x[0])), float(x[1]), float(x[2]), float(x[3])
     R = rotation(pitch, roll)
     r = prob.residuals(x).reshape(-1, 2)
     resid = np.hypot(r[:, 0], r[:, 1])
     bases = prob.bases(f, R, cam_h)
     cam, walk_angle = _floor_frame(f, c, R, cam_h, bases, (w, h), dvec, name, table, ends.walks)
-    boot = _bootstrap(prob, x, focal_px, f_scale, rng, bootstrap) if bootstrap > 1 else None
+    boot = _bootstrap(prob, x, focal_px, f_scale, rng, bootstrap, step) if bootstrap > 1 else None
     tilt, rolld = pose_angles(cam)
 
     def sd(values: Array) -> float:
@@ -703,12 +886,22 @@ def calibrate_outlines(
     if boot is not None:
         tilts = np.degrees(boot[:, 1])  # the fit's pitch is the tilt (`pose_angles`)
         rolls = np.degrees(np.arcsin(np.clip(np.sin(boot[:, 2]) * np.cos(boot[:, 1]), -1, 1)))
+        # the model's share: each constant off either way, the mean square of the two moves
+        xm = x + _model(prob, x, focal_px, f_scale)
+        tm = np.degrees(xm[:, 1]) - tilt
+        rm = np.degrees(np.arcsin(np.clip(np.sin(xm[:, 2]) * np.cos(xm[:, 1]), -1, 1))) - rolld
+
+        def model_sd(d: Array) -> float:
+            return float(np.sqrt(np.sum(d * d) / 2.0))
+
         sigma = {
-            "height_m": float(np.hypot(sd(boot[:, 3]), cam_h * height_sigma_m / height_m)),
-            "pitch_deg": sd(tilts),
-            "roll_deg": sd(rolls),
-            "focal_px": 0.0 if focal_px is not None else sd(np.exp(boot[:, 0])),
-        }
+            "height_m": float(np.sqrt(sd(boot[:, 3]) ** 2 + (cam_h * height_sigma_m / height_m)
+                                      ** 2 + model_sd(xm[:, 3] - cam_h) ** 2)),
+            "pitch_deg": float(np.hypot(sd(tilts), model_sd(tm))),
+            "roll_deg": float(np.hypot(sd(rolls), model_sd(rm))),
+            "focal_px": 0.0 if focal_px is not None
+            else float(np.hypot(sd(np.exp(boot[:, 0])), model_sd(np.exp(xm[:, 0]) - f))),
+        }  # fmt: skip
     else:
         sigma = {"height_m": cam_h * height_sigma_m / height_m, "pitch_deg": float("nan"),
                  "roll_deg": float("nan"), "focal_px": float("nan")}  # fmt: skip

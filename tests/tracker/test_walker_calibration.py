@@ -11,6 +11,8 @@ from gaitwatch.synth.scene import render_scene
 from gaitwatch.synth.scene_setups import look_at
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.walker_calibration import (
+    MODEL_TOP_REL,
+    body_centres,
     calibrate_outlines,
     calibrate_walker,
     pool_outlines,
@@ -175,3 +177,31 @@ def test_outlines_skip_cut_frames_and_count_them() -> None:
     assert list(o.frames) == [0] and (o.cut_side, o.cut_top, o.seen) == (1, 1, 3)
     top = o.hulls[0][:, 1].min()
     assert top == pytest.approx(39.5, abs=1.0)
+
+
+def test_a_camera_tilted_well_down_reads_its_tilt_along_its_own_verticals() -> None:
+    # 25 degrees down: the verticals lean up to 12 degrees at the image's sides, and the head's
+    # top read straight up the image left the tilt 1.5 degrees short (docs/tracker-decisions.md)
+    masks, cam = walk_masks(cam_h=2.2, tilt_deg=25.0, distance_m=3.0, seed=3)
+    res = calibrate_walker(masks, cam.size, 1.72, focal_px=300.0, bootstrap=6)
+    assert res.refusal is None and res.camera is not None
+    assert abs(res.pitch_deg - pose_angles(cam)[0]) < 1.0
+    assert abs(res.height_m - 2.2) < 0.04
+    # the model's own uncertainty is in the sigma: never tighter than its head-top share
+    assert res.sigma["height_m"] > 2.2 * MODEL_TOP_REL
+
+
+def test_outlines_keep_the_head_centre_and_pool_it() -> None:
+    size = (320, 240)
+    masks = [_blob(size, 60 + 10 * i, 40, 200) for i in range(3)]
+    o = silhouette_outlines(masks, size)
+    assert o.heads is not None and o.heads.shape == (3, 2)
+    # the top rows of a centred ellipse: its own column, a few rows below its top
+    np.testing.assert_allclose(o.heads[:, 0], [60, 70, 80], atol=0.6)
+    assert np.all((o.heads[:, 1] > 40) & (o.heads[:, 1] < 50))
+    pooled = pool_outlines([o, o])
+    assert pooled.heads is not None and pooled.heads.shape == (6, 2)
+    # the body's centre moves toward the image centre, by the near side's share of the depth
+    c = np.array([159.5, 119.5])
+    moved = body_centres(o, 300.0, c, 1.72)
+    assert np.all(np.linalg.norm(moved - c, axis=1) < np.linalg.norm(o.centroids - c, axis=1))
