@@ -146,7 +146,8 @@ class AutoCalibration:
         self.max_episodes = config.walker_calibration.max_episodes
         self.states = [self._initial(i, c, cam) for i, (c, cam) in
                        enumerate(zip(config.cameras, cameras, strict=True))]  # fmt: skip
-        self._queue: queue.Queue[Episode] = queue.Queue()
+        # each walk with whether the daemon measures it (decided once, when it was taken)
+        self._queue: queue.Queue[tuple[Episode, bool]] = queue.Queue()
         self._busy = 0
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -263,12 +264,15 @@ class AutoCalibration:
         if s.config.calibration is not None:
             return False
         refining = s.source == "walker" and max(s.episodes_used, len(s.pool)) < self.max_episodes
-        if s.calibrated and not refining:
+        measured = s.calibrated  # read once: the calibration thread may calibrate it meanwhile
+        if measured and not refining:
             return False
         with self._lock:
             self._busy += 1
-        self._queue.put(episode)
-        return not s.calibrated
+        # the walk remembers who measures it: one taken before the camera was calibrated is
+        # measured by this thread once it is, even if another walk calibrated it meanwhile
+        self._queue.put((episode, measured))
+        return not measured
 
     def busy(self) -> bool:
         """Episodes are still being read or calibrated from."""
@@ -322,10 +326,10 @@ class AutoCalibration:
             self._thread.join(timeout=timeout)
         while True:
             try:
-                ep = self._queue.get_nowait()
+                ep, measured = self._queue.get_nowait()
             except queue.Empty:
                 break
-            if not self.states[0].calibrated and self._put is not None:
+            if not measured and self._put is not None:
                 self._put(
                     result_for(ep, "interrupted", "the daemon stopped before it was measured")
                 )
@@ -338,21 +342,22 @@ class AutoCalibration:
     def _run(self) -> None:
         while not self._stop.is_set():
             try:
-                ep = self._queue.get(timeout=0.2)
+                ep, measured = self._queue.get(timeout=0.2)
             except queue.Empty:
                 continue
             try:
-                self._episode(ep)
+                self._episode(ep, measured)
             except Exception:  # one bad walk must not end the calibration of the others
                 logger.exception("walker calibration of episode %d failed", ep.id)
-                if not self.states[0].calibrated and self._put is not None:
+                if not measured and self._put is not None:
                     self._put(result_for(ep, "failed", "the walker calibration failed on it"))
             finally:
                 self._done()
 
-    def _episode(self, ep: Episode) -> None:
+    def _episode(self, ep: Episode, measured: bool) -> None:
+        """Read one walk into the pool; store or measure it unless the daemon measures it."""
         s = self.states[0]
-        was = s.calibrated
+        was = measured
         size = ep.sizes[0]
         outlines = silhouette_outlines((ep.unpack(i)[0] for i in range(ep.frames)), size)
         if outlines.hulls:
