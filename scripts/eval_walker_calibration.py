@@ -17,11 +17,13 @@ without ``--calib`` but with ``--focal`` does (a side view cannot tell the
 focal length), then tracked with that calibration and with the true one; the
 lower-body joint errors should agree within 0.01 m.
 
-Seeds 0 and 1 are the tuning seeds; report on others (6 and 7 by convention).
+Seeds 0, 10 and 20 were tuned on (cases 0-7 render with seeds 0-27); report on others
+(40 and 50). The `--analyze` scenes are the harness's seeds 6 and 7, never tuned on here.
 
-    .venv/bin/python scripts/eval_walker_calibration.py --seeds 6 7          # the table
-    .venv/bin/python scripts/eval_walker_calibration.py --seeds 6 --body heavy thin stooped
-    .venv/bin/python scripts/eval_walker_calibration.py --seeds 6 --trial motion_capture_walk.trc
+    .venv/bin/python scripts/eval_walker_calibration.py --seeds 40 50        # the table
+    .venv/bin/python scripts/eval_walker_calibration.py --seeds 40 --body heavy thin stooped
+    .venv/bin/python scripts/eval_walker_calibration.py --seeds 40 --trial motion_capture_walk.trc
+    .venv/bin/python scripts/eval_walker_calibration.py --seeds 40 50 --give-focal --only 4 5 6 7
     .venv/bin/python scripts/eval_walker_calibration.py --analyze --seeds 6 7 \
         --trials normative motion_capture_walk.trc --variants exact stooped-exact
     .venv/bin/python scripts/eval_walker_calibration.py --model    # the walker model's numbers
@@ -369,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
         type=int,
         nargs="+",
         default=[0],
-        help="case i renders with seed + i; 0 and 1 were tuned on",
+        help="case i renders with seed + i; 0, 10 and 20 were tuned on",
     )
     ap.add_argument("--body", nargs="+", default=["default"], choices=BODIES)
     ap.add_argument(
