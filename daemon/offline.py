@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,7 @@ from gaitwatch.tracker import Bout, Tracker, TrackerConfig, TrackResult
 from gaitwatch.tracker.camera import CalibrationError, Camera
 from gaitwatch.tracker.floor_level import MAX_LEVEL_DEG, TILT_WARN_DEG, Levelling
 from gaitwatch.tracker.joints import JOINTS
+from gaitwatch.tracker.packed_mask import pack_mask, unpack_mask
 from gaitwatch.tracker.silhouette import SilhouetteExtractor, estimate_background, quality_runs
 from gaitwatch.tracker.view_check import VIEWS_APART_M, ViewAgreement
 
@@ -295,6 +297,63 @@ def segmented_frames(
             cap.release()
 
 
+class SegmentOnce:
+    """The tracker's frame source (`Tracker.track` reads it twice) segmenting each frame once.
+
+    The first pass over the frames (the lone camera's levelling) keeps the masks it
+    read, bit-packed in memory; the second replays them, dropping each as it goes,
+    and then reads on from the same segmentation, whose background model has seen
+    exactly those frames: the masks a second, fresh segmentation would give, for
+    half the decoding and segmenting (`gaitwatch bench`'s segmentation was a
+    quarter of the episode's time). Levelling stops after ``floor_level_frames``
+    frames with a person, so what is held is bounded the same way. A third call
+    segments afresh.
+    """
+
+    def __init__(self, segment: Callable[[], Iterator[list[NDArray[np.bool_]] | None]]) -> None:
+        self._segment = segment
+        self._calls = 0
+        self._source: Iterator[list[NDArray[np.bool_]] | None] | None = None
+        # per frame read by the first pass: each view's packed bits (None: empty) and size
+        self._held: deque[tuple[tuple[NDArray[np.uint8] | None, tuple[int, int]], ...] | None]
+        self._held = deque()
+
+    def __call__(self) -> Iterator[list[NDArray[np.bool_]] | None]:
+        self._calls += 1
+        if self._calls == 1:
+            self._source = self._segment()
+            return self._record(self._source)
+        if self._calls == 2 and self._source is not None:
+            return self._replay(self._source)
+        return self._segment()
+
+    def _record(
+        self, source: Iterator[list[NDArray[np.bool_]] | None]
+    ) -> Iterator[list[NDArray[np.bool_]] | None]:
+        for masks in source:
+            if masks is None:
+                self._held.append(None)
+            else:
+                # an empty view (nobody in the room yet) is held as its size alone
+                held = tuple((pack_mask(m) if m.any() else None, m.shape) for m in masks)
+                self._held.append(held)  # type: ignore[arg-type]
+            yield masks
+
+    def _replay(
+        self, source: Iterator[list[NDArray[np.bool_]] | None]
+    ) -> Iterator[list[NDArray[np.bool_]] | None]:
+        while self._held:
+            item = self._held.popleft()
+            if item is None:
+                yield None
+                continue
+            yield [
+                np.zeros((h, w), bool) if bits is None else unpack_mask(bits, h, w)
+                for bits, (h, w) in item
+            ]
+        yield from source
+
+
 def analyze_videos(
     videos: Sequence[Path],
     cameras: list[Camera],
@@ -341,9 +400,7 @@ def analyze_videos(
 
     counts: dict[str, int] = {}
     quality: dict[int, list[str]] = {}  # the last pass's flags per frame win
-
-    def frames() -> Iterator[list[NDArray[np.bool_]] | None]:
-        return segmented_frames(videos, cameras, extractors(), counts, quality)
+    frames = SegmentOnce(lambda: segmented_frames(videos, cameras, extractors(), counts, quality))
 
     def report(name: str, done: int) -> None:
         follow = level_progress if name == "levelling" else progress
