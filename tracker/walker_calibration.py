@@ -103,11 +103,18 @@ MODEL_EDGE_REL = 0.3
 MODEL_TOP_REL = 0.003
 MODEL_RAMP_PX = 1.0
 
+#: Hip height over standing height, the pivot of a stooped walker's trunk (Winter 2009,
+#: fig. 4.1: the greater trochanter at 0.53 H).
+HIP_FRACTION = 0.53
+
 MIN_FRAMES = 12  # whole silhouettes needed; fewer is too few gait phases to average
 MIN_PERSON_PX = 40  # a silhouette shorter than this (rows) is too far to measure
 MIN_TRAVEL = 0.6  # image travel across the vertical, in person heights, below: too short
 MAX_FOCAL_REL_SIGMA = 0.03  # focal uncertainty above this: the walk cannot tell the focal length
 HFOV_GRID_DEG = (25.0, 120.0)  # focal lengths tried for the start, as horizontal fields of view
+#: An estimated field of view outside this is no camera's: the fit ran off (a walk seen
+#: end-on read 0.4 degrees, focal +19000 %, with a bootstrap spread of 0.1 %)
+HFOV_SANE_DEG = (10.0, 160.0)
 
 
 @dataclass(frozen=True)
@@ -490,16 +497,24 @@ class _Problem:
     def residuals(self, x: Array) -> Array:
         """Head-top reprojection errors (2N,) for x = (log f, pitch, roll, h, lean).
 
-        The head top stands ``lean`` (radians) forward of the vertical through the
-        body axis' floor point, along the direction of travel: walkers lean, and
-        a lean seen off the image centre is not a roll.
+        The trunk leans ``lean`` (radians) forward about the hips (`HIP_FRACTION`),
+        along the direction of travel, so the head top comes forward and, for a
+        stooped walker who states their standing height, down: walkers lean, and a
+        lean seen off the image centre is not a roll. (An upright head top pushed
+        forward instead read a walker stooped 20 degrees +11 to +21 cm high, four
+        rendered views, focal given; this reads -1.7 to +5.7 cm and upright walkers
+        the same to the millimetre.)
         """
         f, pitch, roll, h, lean = float(np.exp(x[0])), x[1], x[2], x[3], x[4]
         R = rotation(pitch, roll)
         B = self.bases(f, R, h)
-        T = B + np.array([0.0, 0.0, self.height_top])
         if self.travel is not None:
-            T[:, :2] += np.tan(lean) * self.height_top * self.travel
+            hip = HIP_FRACTION * self.height_m
+            arm = self.height_top - hip
+            T = B + np.array([0.0, 0.0, hip + arm * np.cos(lean)])
+            T[:, :2] += arm * np.sin(lean) * self.travel
+        else:
+            T = B + np.array([0.0, 0.0, self.height_top])
         r = (_project(f, self.c, R, h, T, self.dist) - self.head).ravel()
         return np.where(np.isfinite(r), r, 1e3)
 
@@ -530,8 +545,9 @@ def _start(prob: _Problem, f: float) -> tuple[float, float, float] | None:
     return pitch, roll, prob.height_top / float(np.median(g))
 
 
+# the lean: 11 degrees back to 34 forward (a walker stooped over a stick)
 _LO = np.array([np.log(10.0), -np.pi / 2.5, -np.pi / 4, 0.05, -0.2])
-_HI = np.array([np.log(1e5), np.pi / 2.5, np.pi / 4, 20.0, 0.2])
+_HI = np.array([np.log(1e5), np.pi / 2.5, np.pi / 4, 20.0, 0.6])
 
 
 def _fit(prob: _Problem, x0: Array, free: NDArray[np.bool_], f_scale: float) -> tuple[Array, float]:
@@ -919,11 +935,16 @@ def calibrate_outlines(
         walk_angle_deg=walk_angle,
     )
     rel = 100 * sigma["focal_px"] / f
+    hfov = float(np.degrees(2 * np.arctan(0.5 * w / f)))
+    if focal_px is None and not HFOV_SANE_DEG[0] <= hfov <= HFOV_SANE_DEG[1]:
+        # the fit ran to its bound: every resample runs there too, so the spread says nothing
+        rel = float("inf")
     if focal_px is None and not rel <= 100 * MAX_FOCAL_REL_SIGMA:
+        how = f"+-{rel:.0f} %" if np.isfinite(rel) else f"it ran off to a {hfov:.1f}-degree view"
         return WalkerCalibration(
             camera=None,
             refusal=(
-                f"the focal length cannot be told from this walk (+-{rel:.0f} %, the walk "
+                f"the focal length cannot be told from this walk ({how}, the walk "
                 f"{walk_angle:.0f} degrees from the image plane, the camera tilted "
                 f"{tilt:.0f} degrees): give --focal PX or --hfov DEG (the camera's data "
                 f"sheet); only a camera tilted well down, seeing a walk at 20-60 degrees to "

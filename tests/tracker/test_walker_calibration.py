@@ -8,7 +8,7 @@ import pytest
 
 from gaitwatch.synth.normative_walk import simulate_walk
 from gaitwatch.synth.scene import render_scene
-from gaitwatch.synth.scene_setups import look_at
+from gaitwatch.synth.scene_setups import look_at, stoop
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.walker_calibration import (
     MODEL_TOP_REL,
@@ -33,8 +33,10 @@ def walk_masks(
     seconds: float = 4.0,
     fps: float = 15.0,
     seed: int = 0,
+    stoop_deg: float = 0.0,
 ) -> tuple[list[np.ndarray], Camera]:
-    """The renderer's own masks of the normative walk (1.72 m) through a camera aimed at +y."""
+    """The renderer's own masks of the normative walk (1.72 m) through a camera aimed at +y,
+    the trunk leant ``stoop_deg`` forward about the hips."""
     rng = np.random.default_rng(seed)
     pos = np.array([0.0, -distance_m, cam_h])
     cam = look_at(
@@ -50,7 +52,8 @@ def walk_masks(
         seconds, fps, speed_mps=1.2, heading_rad=hd, rng=rng,
         start_xy=(-0.5 * length * np.cos(hd), -0.5 * length * np.sin(hd)),
     )  # fmt: skip
-    scene = render_scene(walk.points, [cam], rng=rng, lead_in_frames=0, noise_sigma=0.0)
+    points = stoop(walk.points, stoop_deg) if stoop_deg else walk.points
+    scene = render_scene(points, [cam], rng=rng, lead_in_frames=0, noise_sigma=0.0)
     return list(scene.masks[0]), cam
 
 
@@ -205,3 +208,13 @@ def test_outlines_keep_the_head_centre_and_pool_it() -> None:
     c = np.array([159.5, 119.5])
     moved = body_centres(o, 300.0, c, 1.72)
     assert np.all(np.linalg.norm(moved - c, axis=1) < np.linalg.norm(o.centroids - c, axis=1))
+
+
+def test_a_stooped_walker_of_stated_standing_height_still_places_the_camera() -> None:
+    # the trunk 20 degrees forward brings the head top down: an upright head top read the
+    # camera 11-21 cm high on rendered views (docs/tracker-decisions.md)
+    masks, cam = walk_masks(cam_h=1.3, tilt_deg=8.0, stoop_deg=20.0, seed=6)
+    res = calibrate_walker(masks, cam.size, 1.72, focal_px=300.0, bootstrap=6)
+    assert res.refusal is None and res.camera is not None
+    assert abs(res.height_m - 1.3) < 0.06
+    assert abs(res.pitch_deg - pose_angles(cam)[0]) < 1.5
