@@ -144,3 +144,6 @@ class FrameEstimate:
     weight: float
     overlap: float
     initialised: bool = False
+    # the silhouette reaches the image's left or right edge in every camera that sees the
+    # person (`geometry.cut_at_side`): the pose is tracked, its steps are not read
+    cut_at_side: bool = False

@@ -74,6 +74,17 @@ def touches_border(box: tuple[int, int, int, int], size: tuple[int, int]) -> boo
     return x0 <= 1 or y0 <= 1 or x1 >= w - 2 or y1 >= h - 2
 
 
+def cut_at_side(masks: list[NDArray[np.bool_]], cameras: list[Camera]) -> bool:
+    """Whether every camera that sees the person sees the silhouette reach its image's left
+    or right edge: the body is partly out of view sideways (walking in or out of it)."""
+    seen = [
+        (box[0] <= 1 or box[2] >= cam.size[0] - 2)
+        for mask, cam in zip(masks, cameras, strict=True)
+        if (box := mask_box(mask)) is not None
+    ]
+    return bool(seen) and all(seen)
+
+
 def floor_direction(camera: Camera) -> tuple[NDArray[np.float64], float] | None:
     """The camera's optical axis on the floor: unit (2,) direction away from the camera,
     and the axis' horizontal part (its length before normalising). None for a camera

@@ -158,4 +158,5 @@ def blend(
         dof=Q[0],
         weight=float(weight[0]),
         overlap=float(overlap[0]),
+        cut_at_side=forward.cut_at_side,
     )

@@ -33,6 +33,7 @@ from gaitwatch.tracker.config import FrameEstimate, TrackerConfig
 from gaitwatch.tracker.geometry import (
     apparent_height_depth,
     body_origin,
+    cut_at_side,
     floor_direction,
     silhouette_columns,
     touches_border,
@@ -234,4 +235,5 @@ class SequenceTracker:
             weight=self.ipf.best_weight,
             overlap=overlap,
             initialised=initialised,
+            cut_at_side=cut_at_side(masks, self.cameras),
         )

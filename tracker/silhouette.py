@@ -371,6 +371,12 @@ class WalkerSelector:
              for bi, b in enumerate(boxes)),
             reverse=True,
         )  # fmt: skip
+        if self.chosen is not None:
+            # the walker is matched first: when a walker split into pieces (a torso and legs
+            # apart for a few frames, Sports2D 157-159) is whole again, the whole continues
+            # the walker, not the track of the piece it overlaps best
+            mine = [p for p in pairs if self.tracks[p[1]] is self.chosen]
+            pairs = mine + [p for p in pairs if self.tracks[p[1]] is not self.chosen]
         used: set[int] = set()
         for score, ti, bi in pairs:
             if score <= 0.0 or ti in used or bi in matched:

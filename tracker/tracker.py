@@ -94,13 +94,16 @@ class TrackResult:
         self, first: int = 0, last: int | None = None
     ) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64]]:
         """Points (T, 3) per joint of frames first..last, NaN where untracked, and the overlaps
-        (0 where untracked)."""
+        (0 where untracked), for the gait: a frame whose silhouette is cut by the image's side
+        edge (`FrameEstimate.cut_at_side`) counts as untracked, since a body half out of view
+        times no step (Sports2D: heel strikes at 186 and 199 as the walker left, 13 frames
+        apart, where MediaPipe has one at 191)."""
         last = self.frames - 1 if last is None else last
         T = last - first + 1
         pts = {n: np.full((T, 3), np.nan) for n in JOINTS}
         w = np.zeros(T)
         for k, est in enumerate(self.estimates[first : last + 1]):
-            if est is None:
+            if est is None or est.cut_at_side:
                 continue
             for n in JOINTS:
                 pts[n][k] = est.points[n]

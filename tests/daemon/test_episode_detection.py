@@ -152,7 +152,9 @@ def test_real_video_walker_is_one_episode() -> None:
     walks = [e for e in eps if e.duration_s >= cfg.min_duration_s]
     assert len(walks) == len(eps) == 1, [(e.start * 30, e.end * 30) for e in eps]
     start, end = walks[0].start * 30, walks[0].end * 30
-    assert 10 <= start <= 60 and 140 <= end <= 200, (start, end)
+    # she walks out of the left edge over frames ~186-207 (her silhouette there is cut at
+    # x = 0 and shrinks to a leg's width); the runner enters from the right at 203
+    assert 10 <= start <= 60 and 140 <= end <= 210, (start, end)
 
 
 def test_one_flash_is_ignored_but_another_blob_ends_the_episode() -> None:

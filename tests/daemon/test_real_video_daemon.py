@@ -6,9 +6,11 @@ the flip. The reference is MediaPipe's 2D landmarks of the same clip
 (`scripts/mediapipe_reference.py ... --roi 0,480,1768,994`, then
 `scripts/reference_cadence.py REF --frames 54-200`): heel strikes at frames
 61, 80, 100, 117, 135, 154, 172, 191, a cadence of 96.9 steps/min. Measured
-here: one episode (frames 37-154 of the clip, MOG2 loses her in the sun flare
-after), cadence 102.3 steps/min, speed 1.27 m/s, 5 steps (`analyze` with the
-clip's own background: frames 45-202, 106.2 steps/min, 1.14 m/s).
+here: one episode, frames 37-207 of the clip (she leaves the image on
+186-207), its longest bout after a 13-frame tracking gap in the sun flare
+measured: cadence 98.3 steps/min, speed 1.20 m/s, step length 0.73 m, 4 steps
+(`analyze` with the clip's own background: frames 45-185, 103.7 steps/min,
+1.14 m/s, 5 steps).
 """
 
 from __future__ import annotations

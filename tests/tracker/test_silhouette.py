@@ -291,3 +291,26 @@ def test_quality_flags_a_cut_body() -> None:
     ext2 = SilhouetteExtractor(background=room)
     ext2.apply(_noisy(room, rng))
     assert ext2.quality == "none" and ext2.last is None
+
+
+def test_a_walker_whole_again_after_splitting_is_still_the_walker() -> None:
+    """Sports2D 156-160: the walker's legs vanish for a frame, come back as a piece of their
+    own for three (the torso's piece is followed), then the body is whole again; the whole
+    continues the walker, though it overlaps the legs' piece more (before, she was 'not
+    seen' for 8 frames and her walk ended there)."""
+    from gaitwatch.tracker.silhouette import WalkerSelector
+
+    sel = WalkerSelector(travel=0.25, window=10)
+    x = 200
+    for _ in range(12):  # walking left, 4 px a frame, 80 px tall
+        x -= 4
+        assert sel.choose([(x, 90, x + 40, 170)], [2400.0]) == 0
+    x -= 4
+    assert sel.choose([(x + 8, 90, x + 34, 126)], [800.0]) == 0  # the torso alone
+    for _ in range(3):  # torso and legs apart: the torso continues the walker
+        x -= 4
+        pick = sel.choose([(x + 8, 90, x + 34, 126), (x, 122, x + 42, 170)], [800.0, 1500.0])
+        assert pick == 0
+    for _ in range(5):  # whole again
+        x -= 4
+        assert sel.choose([(x, 90, x + 40, 170)], [2300.0]) == 0

@@ -126,3 +126,29 @@ def test_a_start_metres_off_in_depth_is_corrected_where_the_cue_agrees() -> None
 
     assert depth_off(TrackerConfig()) < 0.25
     assert depth_off(TrackerConfig(depth_cue_agree_m=0.0)) > 0.5
+
+
+def test_a_body_cut_by_the_images_side_is_tracked_but_times_no_step() -> None:
+    """`cut_at_side`: every camera that sees the person sees its silhouette reach the left or
+    right edge (walking out of view); those frames are NaN in the gait's trajectories."""
+    from gaitwatch.tracker.config import FrameEstimate
+    from gaitwatch.tracker.geometry import cut_at_side
+    from gaitwatch.tracker.joints import JOINTS
+    from gaitwatch.tracker.tracker import TrackResult
+
+    cam = side_view((320, 240))
+    inside, at_left, at_bottom = (np.zeros((240, 320), bool) for _ in range(3))
+    inside[40:200, 100:140] = True
+    at_left[40:200, 0:30] = True
+    at_bottom[100:240, 100:140] = True
+    assert cut_at_side([at_left], [cam]) and not cut_at_side([at_bottom], [cam])
+    assert not cut_at_side([inside], [cam]) and not cut_at_side([np.zeros_like(inside)], [cam])
+    assert not cut_at_side([at_left, inside], [cam, cam])  # the other camera sees it whole
+    est = [
+        FrameEstimate({n: np.zeros(3) for n in JOINTS}, np.zeros(31), 0.5, 0.5, cut_at_side=c)
+        for c in (False, True, False)
+    ]
+    result = TrackResult(est, [cam], None, None, 20.0)  # type: ignore[arg-type]
+    points, weights = result.trajectories()
+    assert np.isnan(points["sacrum"][1]).all() and np.isfinite(points["sacrum"][[0, 2]]).all()
+    assert weights.tolist() == [0.5, 0.0, 0.5]

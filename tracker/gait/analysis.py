@@ -266,8 +266,9 @@ def analyze_gait(
         foot: {j: P[f"{foot[0]}_{j}"] for j in ("hip", "knee", "ankle")} for foot in heel
     }  # fmt: skip
     steps, strides = build_rows(
-        events, bouts, heel, sac, legs, fps, treadmill=treadmill, belt_speed_mps=belt_speed_mps
-    )
+        events, bouts, heel, sac, legs, fps, treadmill=treadmill, belt_speed_mps=belt_speed_mps,
+        relabelled=relabelled,
+    )  # fmt: skip
     valid = np.flatnonzero(np.isfinite(sac).all(axis=1))
     duration = float((valid[-1] - valid[0] + 1) / fps) if valid.size else None
     if treadmill:
@@ -314,8 +315,10 @@ def analyze_gait(
     params = episode_parameters(
         steps, strides, duration_s=duration, distance_m=distance, quality=quality
     )
-    if params["cadence_spm"] is not None:
-        # the crossings time the step period better than two end events do
+    if params["cadence_spm"] is not None and not relabelled:
+        # the crossings time the step period better than two end events do; not where the
+        # tracker's legs could not be told apart (Sports2D: they read 48.6 steps/min for a
+        # walk whose heel strikes came 18 frames apart at 30 fps)
         cadence, _ = crossing_cadence(P["l_ankle"], P["r_ankle"], bouts, fps)
         if cadence is not None:
             params["cadence_spm"] = round(cadence, 4)  # as `episode_parameters` rounds

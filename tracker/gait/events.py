@@ -31,7 +31,7 @@ at the end of the record); toe-offs +8 ms (treadmill) and -4 ms
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -230,15 +230,32 @@ def detect_events(
         mine = drop_close_heel_strikes(mine, bouts, fps)
         hs_ev = [e for e in mine if e.kind == HEEL_STRIKE]
         if alternate and violates_alternation([e.frame for e in hs_ev], [e.foot for e in hs_ev]):
+            # the label-free envelope's events, or the same events with their feet rebuilt
+            # from the timing (Sports2D: heel strikes found 18 frames apart, labelled R, L, L,
+            # L, R, gave 2 steps and a cadence of 48.6); only where that gives more steps
             other = envelope_events(heel, toe, sacrum, b, b_i, fps, refine=refine)
-            # only where the labels lost steps: the label-free events must give more
-            if _steps(other, fps) > _steps(mine, fps):
-                mine = other
+            timed = alternate_labels(mine)
+            best = other if _steps(other, fps) > _steps(timed, fps) else timed
+            if _steps(best, fps) > _steps(mine, fps):
+                mine = best
                 if relabelled is not None:
                     relabelled.append(b_i)
         events.extend(mine)
     events.sort(key=lambda e: e.frame)
     return events
+
+
+def alternate_labels(events: list[Event]) -> list[Event]:
+    """The same events of one bout with their feet rebuilt from the heel strikes' timing
+    (`alternation.alternating_feet`; a toe-off belongs to the next heel strike's foot)."""
+    hs = [e for e in events if e.kind == HEEL_STRIKE]
+    to = [e for e in events if e.kind == TOE_OFF]
+    hs_frames = [e.frame for e in hs]
+    hs_feet = alternating_feet(hs_frames, [e.foot for e in hs])
+    to_feet = toe_off_feet([e.frame for e in to], hs_frames, hs_feet)
+    out = [replace(e, foot=f) for e, f in zip(hs, hs_feet, strict=True)]
+    out += [replace(e, foot=f) for e, f in zip(to, to_feet, strict=True)]
+    return sorted(out, key=lambda e: e.frame)
 
 
 def _steps(events: list[Event], fps: float) -> int:

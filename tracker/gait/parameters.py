@@ -120,6 +120,7 @@ def build_rows(
     *,
     treadmill: bool,
     belt_speed_mps: float | None,
+    relabelled: Sequence[int] = (),
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Steps and strides of every bout.
 
@@ -132,6 +133,9 @@ def build_rows(
     legs : "left"/"right" -> {"hip", "knee", "ankle"} (T, 3) for the angles
     fps : float
     treadmill, belt_speed_mps : see `analyze_gait`
+    relabelled : indices of the bouts whose heel strikes were labelled anew by their timing
+        (`events.detect_events`): there the tracker's leg labels are not to be trusted, and a
+        heel strike's footprint is that of the heel in front at that frame (the landing one)
 
     Returns
     -------
@@ -157,7 +161,13 @@ def build_rows(
         f, lat = b.forward, b.lateral
         sl = slice(b.start, b.stop)
 
-        prints = [_footprint(heel[e.foot], e.frame, b.stop, lo_n, hi_n) for e in hs]
+        prints = [
+            _footprint(
+                _landing_heel(heel, e.frame, f) if b_i in relabelled else heel[e.foot],
+                e.frame, b.stop, lo_n, hi_n,
+            )
+            for e in hs
+        ]  # fmt: skip
         angles = {
             foot: sagittal_angles(legs[foot]["hip"][sl], legs[foot]["knee"][sl],
                                   legs[foot]["ankle"][sl], f, lat)
@@ -218,6 +228,14 @@ def build_rows(
                 "knee_rom_deg": _r(_rom(kf), 2), "hip_rom_deg": _r(_rom(hf), 2),
             })  # fmt: skip
     return steps, strides
+
+
+def _landing_heel(heel: dict[str, Array], frame: float, forward: Array) -> Array:
+    """The heel trajectory that is further forward at ``frame``: at a heel strike, the
+    landing foot's, whatever the tracker called it."""
+    i = min(len(heel["left"]) - 1, max(0, int(round(frame))))
+    ahead = float((heel["left"][i] - heel["right"][i]) @ forward)
+    return heel["right"] if np.isfinite(ahead) and ahead < 0 else heel["left"]
 
 
 def _footprint(track: Array, frame: float, stop: int, lo_n: int, hi_n: int) -> Array:

@@ -66,7 +66,7 @@ def test_depth_jumps_at_the_ends_are_neither_turning_nor_distance() -> None:
     ramp[:10] = np.linspace(1.9, 0.0, 10)  # sarwesh: 1.9 m along the ray in 9 frames
     ramp[-14:] = np.linspace(0.0, 1.7, 14)
     pts = {k: v + np.outer(ramp, [0.0, 1.0, 0.0]) for k, v in pts.items()}
-    r = analyze_gait(pts, w.fps)
+    r = analyze_gait(pts, w.fps, relabel_crossings=False)
     assert r.depth_jump_frames >= 20
     assert not any("turning" in n for n in r.notes), r.notes
     assert len(r.bouts) == 1
@@ -102,7 +102,7 @@ def test_four_heel_strikes_with_noisy_labels_give_three_steps() -> None:
     pts = _position_labelled(w.points)
     true_hs = np.sort(np.concatenate(list(w.heel_strikes.values())))
     true_hs = true_hs[(true_hs > 0.15) & (true_hs < 2.1)]
-    r = analyze_gait(pts, w.fps)
+    r = analyze_gait(pts, w.fps, relabel_crossings=False)
     hs = [e for e in r.events if e["type"] == HEEL_STRIKE]
     feet = [e["foot"] for e in hs]
     assert all(a != b for a, b in zip(feet, feet[1:], strict=False)), feet
@@ -172,3 +172,39 @@ def test_bouts_of_a_track_read_a_lone_cameras_depth_wobble_with_its_centre() -> 
     assert sum(b["end_frame"] - b["start_frame"] + 1 for b in gait.bouts) > 0.8 * T
     (blind,) = measure_bouts(pts, np.ones(T), fps)
     assert blind.gait.parameters["cadence_spm"] is None
+
+
+def test_heel_strikes_labelled_by_timing_step_from_the_landing_heel() -> None:
+    """Sports2D through the daemon: the tracker's legs were exchanged for two steps, its
+    heel strikes labelled R, L, L, L, R, 18 frames apart at 30 fps (2 steps, 48.6 steps/min).
+    `alternate_labels` rebuilds the feet from the timing, and in a relabelled bout each
+    footprint is the heel in front as it lands (the tracker's heel of that name may be
+    the one behind): every step keeps its length."""
+    from gaitwatch.tracker.gait.bouts import Bout
+    from gaitwatch.tracker.gait.events import TOE_OFF, Event, alternate_labels
+    from gaitwatch.tracker.gait.parameters import build_rows
+
+    w = synthetic_walk(fps=30.0, duration_s=6.0, heading_deg=0.0, cadence_spm=98.0)
+    fps, T = w.fps, len(w.points["sacrum"])
+    true = sorted((t, f) for f, ts in w.heel_strikes.items() for t in ts if 0.5 < t < 5.5)
+    said = [f for _, f in true]
+    said[2], said[3] = said[3], said[2]  # the exchanged legs: ... R, L, L, L, R ...
+    events = [Event(t, t * fps, f, HEEL_STRIKE, 0) for (t, _), f in zip(true, said, strict=True)]
+    events.append(Event(true[0][0] + 0.1, (true[0][0] + 0.1) * fps, "left", TOE_OFF, 0))
+    fixed = alternate_labels(events)
+    feet = [e.foot for e in fixed if e.kind == HEEL_STRIKE]
+    assert all(a != b for a, b in zip(feet, feet[1:], strict=False)), feet
+    # the tracker's heels, exchanged around those two heel strikes
+    heel = {"left": w.points["l_heel"].copy(), "right": w.points["r_heel"].copy()}
+    t = np.arange(T) / fps
+    swap = (t > true[2][0] - 0.2) & (t < true[4][0] - 0.2)
+    heel["left"][swap], heel["right"][swap] = w.points["r_heel"][swap], w.points["l_heel"][swap]
+    legs = {
+        f: {j: w.points[f"{f[0]}_{j}"] for j in ("hip", "knee", "ankle")} for f in heel
+    }  # fmt: skip
+    bout = [Bout(0, T, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))]
+    steps, _ = build_rows(fixed, bout, heel, w.points["sacrum"], legs, fps, treadmill=False,
+                          belt_speed_mps=None, relabelled=[0])  # fmt: skip
+    lengths = [s["length_m"] for s in steps]
+    assert len(lengths) == len(true) - 1
+    assert np.allclose(lengths, 0.65, atol=0.05), lengths
