@@ -29,6 +29,7 @@ Seeds 0-5 were those tuned on in earlier rounds; report on others.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -258,7 +259,8 @@ def main(argv: list[str] | None = None) -> int:
         "--config",
         type=json.loads,
         default={},
-        help="TrackerConfig fields as JSON, e.g. '{\"retrack_frames\": 0}'",
+        help="TrackerConfig fields as JSON, e.g. '{\"retrack_frames\": 0}'; the IPF's "
+        'as a dict, e.g. \'{"ipf": {"M": 40}}\'',
     )
     ap.add_argument("--jsonl", type=Path, help="append every run's numbers to this file")
     ap.add_argument("--markdown", type=Path, help="write the table to this file")
@@ -276,7 +278,10 @@ def main(argv: list[str] | None = None) -> int:
     trials = [t for t in args.trials if t != "all"]
     if "all" in args.trials:
         trials += list(WALKING_TRIALS) + ["normative"]
-    config = TrackerConfig(**args.config)
+    fields = dict(args.config)
+    if isinstance(fields.get("ipf"), dict):  # the IPF's own fields, e.g. '{"ipf": {"M": 40}}'
+        fields["ipf"] = dataclasses.replace(TrackerConfig().ipf, **fields["ipf"])
+    config = TrackerConfig(**fields)
     rows = []
     for trial in trials:
         for variant in args.variants:
