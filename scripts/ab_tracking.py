@@ -22,17 +22,25 @@ the commit before a change, so both are measured in the same session::
 
 On a shared machine compare the CPU seconds with ``NUMBA_NUM_THREADS=1`` (the
 work itself) and the wall seconds of alternating runs; print ``uptime``.
+
+``--components OLD`` times the compiled pieces of this tree against those of
+the checkout OLD in one process, alternating call by call (the least noisy
+A/B a shared machine allows): the likelihood kernel, the kinematics, the
+grounding and the IPF's prediction, on the particles the next IPF layer of
+the bench walk would weigh, checking that both give the same arrays.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 PACKAGES = ("tracker", "synth", "daemon", "storage", "api")
 
@@ -68,6 +76,89 @@ def compare(a: str, b: str) -> int:
     return 0 if same else 1
 
 
+def load_module(name: str, path: Path) -> Any:
+    """A module of another checkout, imported under its own name beside this tree's."""
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"cannot import {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def components(old: Path, setup: str, rounds: int) -> int:
+    """CPU microseconds a particle of each compiled piece, OLD's against this tree's."""
+    import statistics
+
+    import numpy as np
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from profile_kernel import particles
+
+    from gaitwatch.tracker import ipf, kinematics, render
+    from gaitwatch.tracker.body_model import BodyModel
+    from gaitwatch.tracker.config import TrackerConfig
+
+    src = old / "tracker"
+    if not src.is_dir():
+        raise SystemExit(f"--components {old}: no tracker folder there; give a checkout")
+    o_render = load_module("old_render", src / "render.py")
+    o_kin = load_module("old_kinematics", src / "kinematics.py")
+    o_body = load_module("old_body_model", src / "body_model.py")
+    o_body.forward_kinematics = o_kin.forward_kinematics  # its grounding with its kinematics
+    o_ipf = load_module("old_ipf", src / "ipf.py")
+
+    obs, model, Q = particles(setup, 30)
+    P, ia, ib, rA, rB = model.capsule_points(Q)
+    pv = obs.packed
+    kargs = (np.ascontiguousarray(P), ia, ib, rA, rB, pv.cams, pv.rois, pv.sils, render.NEAR_M)
+    L = np.ascontiguousarray(model._lengths)
+    Qc = np.ascontiguousarray(Q)
+    o_model, n_model = o_body.BodyModel(model.height_m), BodyModel(model.height_m)
+    W = np.random.default_rng(1).random(Q.shape[0])
+    axis = np.array([0.6, 0.8])
+
+    def predictor(module: Any, m: Any) -> Any:
+        f = module.IntervalParticleFilter(m, TrackerConfig().ipf)
+        f.initialise(Q.copy(), W.copy())
+
+        def run() -> Any:
+            f.rng = np.random.default_rng(5)  # the same draws each call, as in a frame
+            return f.predict(np.zeros(Q.shape[1]), damp_axis=axis, damp=0.33)
+
+        return run
+
+    pieces = {
+        "kernel": (lambda: o_render._weigh_serial(*kargs), lambda: render._weigh_serial(*kargs)),
+        "kinematics": (lambda: o_kin._fk_serial(Qc, L), lambda: kinematics._fk_serial(Qc, L)),
+        "ground": (lambda: o_model.ground(Q), lambda: n_model.ground(Q)),
+        "predict": (predictor(o_ipf, o_model), predictor(ipf, n_model)),
+    }
+    n = Q.shape[0]
+    out: dict[str, Any] = {"old": str(old), "particles": n, "rounds": rounds}
+    for name, (a, b) in pieces.items():
+        ra, rb = a(), b()
+        pairs = zip(ra, rb, strict=True) if isinstance(ra, tuple) else [(ra, rb)]
+        same = all(np.array_equal(x, y) for x, y in pairs)
+        ta, tb = [], []
+        for _ in range(rounds):
+            for fn, times in ((a, ta), (b, tb)):
+                t0 = time.process_time()
+                fn()
+                times.append(time.process_time() - t0)
+        old_us, new_us = (1e6 * statistics.median(t) / n for t in (ta, tb))
+        out[name] = {
+            "same": bool(same),
+            "old_us": round(old_us, 3),
+            "new_us": round(new_us, 3),
+            "ratio": round(new_us / old_us, 3),
+        }
+    out["loadavg"] = [round(x, 2) for x in os.getloadavg()]
+    print(json.dumps(out))
+    return 0 if all(v["same"] for k, v in out.items() if isinstance(v, dict)) else 1
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--setup", choices=("side", "two"), default="side")
@@ -78,9 +169,13 @@ def main() -> int:
     ap.add_argument("--tree", type=Path, help="run the gaitwatch package of this checkout")
     ap.add_argument("--dofs", help="write the estimates' DOFs (numbers only) to this .npz")
     ap.add_argument("--compare", nargs=2, metavar="NPZ", help="compare two --dofs files")
+    ap.add_argument("--components", type=Path, metavar="OLD", help="time pieces against OLD's")
+    ap.add_argument("--rounds", type=int, default=15, help="--components: alternations")
     args = ap.parse_args()
     if args.compare:
         return compare(*args.compare)
+    if args.components is not None:
+        return components(args.components, args.setup, args.rounds)
     if args.tree is not None:
         argv = sys.argv[1:]
         i = argv.index("--tree")
