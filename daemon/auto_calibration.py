@@ -432,22 +432,10 @@ class AutoCalibration:
         from gaitwatch.daemon.calibrate import calibfile
 
         assert res.camera is not None
-        meta: dict[str, str | float | int | bool] = {
-            "calibrated_by": CALIBRATED_BY,
-            "episodes_used": k,
-            "walker_height_m": float(self.height_m),
-            "camera_height_m": round(res.height_m, 4),
-            "camera_height_sigma_m": round(res.sigma["height_m"], 4),
-            "tilt_deg": round(res.pitch_deg, 3),
-            "tilt_sigma_deg": round(res.sigma["pitch_deg"], 3),
-            "roll_deg": round(res.roll_deg, 3),
-            "roll_sigma_deg": round(res.sigma["roll_deg"], 3),
-            "focal_px": round(res.focal_px, 2),
-            "focal_sigma_px": round(res.sigma["focal_px"], 2),
-            "focal_given": bool(res.focal_given),
-            "frames_used": int(res.frames_used),
-            "residual_px": round(res.residual_px, 2),
-        }
+        from gaitwatch.daemon.calibrate.walker import result_metadata
+
+        meta = result_metadata(res, self.height_m, CALIBRATED_BY)
+        meta["episodes_used"] = k
         comments = [
             f"calibrated from {k} walk(s) of the person ({self.height_m:.2f} m) by the gaitwatch "
             "daemon; a calibration file named in the config replaces it",

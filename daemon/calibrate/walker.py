@@ -166,9 +166,18 @@ def read_background(path: Path) -> NDArray[np.uint8]:
 
 def metadata(report: WalkerReport, height_m: float) -> dict[str, float | int | str | bool]:
     """The [metadata] table written beside the camera: how it was found and how sure."""
-    r = report.result
+    meta = result_metadata(report.result, height_m, "gaitwatch calibrate walker")
+    meta["background"] = report.background
+    return meta
+
+
+def result_metadata(
+    r: WalkerCalibration, height_m: float, calibrated_by: str
+) -> dict[str, float | int | str | bool]:
+    """A walker calibration's numbers and their sigmas, as the [metadata] table holds them
+    (`calibrate walker`, `analyze` without --calib and the daemon's walker calibration)."""
     return {
-        "calibrated_by": "gaitwatch calibrate walker",
+        "calibrated_by": calibrated_by,
         "walker_height_m": float(height_m),
         "camera_height_m": round(r.height_m, 4),
         "camera_height_sigma_m": round(r.sigma["height_m"], 4),
@@ -181,5 +190,4 @@ def metadata(report: WalkerReport, height_m: float) -> dict[str, float | int | s
         "focal_given": bool(r.focal_given),
         "frames_used": int(r.frames_used),
         "residual_px": round(r.residual_px, 2),
-        "background": report.background,
     }
