@@ -228,6 +228,7 @@ class SequenceTracker:
         q = self.ipf.estimate.copy()
         P = self.model.points(q)[0]
         overlap = float(obs.overlap(self.model, q[None, :])[0])
+        cut = cut_at_side(masks, self.cameras)
         self._timed("observe", t)
         return FrameEstimate(
             points={name: P[i] for i, name in enumerate(JOINTS)},
@@ -235,5 +236,5 @@ class SequenceTracker:
             weight=self.ipf.best_weight,
             overlap=overlap,
             initialised=initialised,
-            cut_at_side=cut_at_side(masks, self.cameras),
+            cut_at_side=cut,
         )
