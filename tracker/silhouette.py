@@ -52,6 +52,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from gaitwatch.tracker.background import median_background
+
 __all__ = [
     "QUALITY_FLAGS",
     "SegmentationParams",
@@ -262,32 +264,15 @@ def estimate_background(
     shapes = {np.asarray(f).shape for f in frames}
     if len(shapes) != 1:
         raise ValueError(f"frames of one camera must share one size, got {sorted(shapes)}")
-    # (H, W, C, N): each pixel's samples lie together, so the medians and the sort run along
-    # memory instead of across N strided images (1.5-2x faster, the same bytes)
-    stack = np.stack([np.asarray(f) for f in frames], axis=-1).astype(np.float32)
+    dtypes = {np.asarray(f).dtype for f in frames}
+    if dtypes != {np.dtype(np.uint8)}:
+        raise ValueError(f"frames must be uint8 images as decoded, got {sorted(map(str, dtypes))}")
+    # the arithmetic of the two medians is compiled over the uint8 samples (`background`):
+    # the same bytes as numpy's float32 medians and sort, without their 184 MB float copy
+    stack = np.stack([np.asarray(f) for f in frames], axis=0)
     if stack.ndim == 3:
-        stack = stack[:, :, None, :]
-    first = np.median(stack, axis=-1)
-    far = np.sqrt(((stack - first[..., None]) ** 2).sum(axis=2)) > threshold  # (H, W, N)
-    kernel = _kernel(2 * grow_px + 1)
-    if kernel is not None:
-        far = np.stack(
-            [cv2.dilate(far[..., k].astype(np.uint8), kernel) > 0 for k in range(far.shape[-1])],
-            axis=-1,
-        )
-    # median of the kept values: NaN sorts last, so the kept ones lead each pixel's samples
-    stack[np.broadcast_to(far[:, :, None, :], stack.shape)] = np.nan
-    kept = (~far).sum(axis=-1)  # (H, W)
-    ordered = np.sort(stack, axis=-1)
-    at = (*ordered.shape[:3], 1)
-    lo = np.broadcast_to(np.clip((kept - 1) // 2, 0, None)[..., None, None], at)
-    hi = np.broadcast_to(np.clip(kept // 2, 0, None)[..., None, None], at)
-    second = 0.5 * (
-        np.take_along_axis(ordered, lo, axis=-1)[..., 0]
-        + np.take_along_axis(ordered, hi, axis=-1)[..., 0]
-    )
-    out = np.where((kept > 0)[..., None], second, first)
-    out = np.clip(np.rint(out), 0, 255).astype(np.uint8)
+        stack = stack[..., None]
+    out = median_background(stack, threshold, _kernel(2 * grow_px + 1))
     return out[..., 0] if np.asarray(frames[0]).ndim == 2 else out
 
 
