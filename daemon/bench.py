@@ -17,6 +17,10 @@ walking-speed error against the same gait code run on the mocap itself.
 Without the mocap folder the built-in normative walk is used, and the output
 says so. It measures; it never asserts a time.
 
+The compiled kernels are loaded first (`warm_up`, reported as ``warm_up_s``), as
+a daemon worker loads them before its first episode, so the timed runs are
+what an episode costs a running worker.
+
 With ``repeat`` > 1 the same rendered scene is analysed that many times and
 every time is the median of the runs (a shared machine's timings are noisy);
 the runs' own numbers are listed beside, with the load average.
@@ -173,6 +177,7 @@ def _run(
         truth = read_ground_truth(paths.ground_truth)
         cams = load_calibration_file(paths.calibration)
         height = float(truth.get("height_m") or 1.72)
+        warm_up_s = warm_up(cams, height, cfg)
         for _ in range(repeat):
             timings: dict[str, float] = {}
             load = os.getloadavg()[0]
@@ -201,6 +206,8 @@ def _run(
     track_s, likelihoods = med["track_s"], runs[0]["likelihoods"]
     stages = {k[len("stage.") :]: v for k, v in med.items() if k.startswith("stage.")}
     processing = med["total_s"]
+    other = processing - med["segment_s"] - track_s - med["gait_s"]
+    parts = [_other_parts(r) for r in runs]  # each run's, then the median of each part
     return {
         "config": "paper" if (paper and tracker_config is None) else "shipped",
         "particles": cfg.ipf.N,
@@ -226,10 +233,13 @@ def _run(
             "hindsight": _round(stages.get("hindsight", 0.0), 4),
             "gait": _round(med["gait_s"], 4),
             # the rest of the analysis: the background learnt from the clip, the JSON
-            "other": _round(processing - med["segment_s"] - track_s - med["gait_s"], 4),
+            "other": _round(other, 4),
+            "other_parts": {k: _round(statistics.median(p[k] for p in parts), 4) for k in parts[0]},
             "total": _round(processing, 4),
         },
         "repeat": repeat,
+        # loading the compiled kernels before the timed runs, as a daemon worker does
+        "warm_up_s": _round(warm_up_s, 3),
         "runs_total_s": [_round(r["total_s"], 3) for r in runs],
         "runs_fps": [round(n / r["track_s"], 2) if r["track_s"] > 0 else None for r in runs],
         "loadavg_1min": [_round(r["loadavg_1min"], 2) for r in runs],
@@ -242,6 +252,62 @@ def _run(
         "scene": source,
         "setup": setup,
     }
+
+
+def warm_up(cameras: list[Any], height_m: float, cfg: TrackerConfig) -> float:
+    """Load the compiled kernels the analysis runs; returns the seconds it took.
+
+    A daemon worker does this before its first episode (`workers.warm_up_tracker`:
+    two frames of a standing figure), so an episode's real-time factor holds no
+    kernel loading; the bench measures that episode. Here: the clip background's
+    medians on three tiny frames, the tracker's two frames of a standing figure
+    (initial search, IPF layer, additions). Nothing of it reaches the timed
+    runs but the loaded kernels (each run has its own rng).
+    """
+    from gaitwatch.tracker.body_model import BodyModel
+    from gaitwatch.tracker.pipeline import SequenceTracker
+    from gaitwatch.tracker.render import project_capsules, render_mask
+    from gaitwatch.tracker.silhouette import estimate_background
+
+    t0 = time.perf_counter()
+    estimate_background([np.full((8, 8, 3), v, np.uint8) for v in (10, 20, 30)])
+    cam0 = cameras[0]
+    w, h = cam0.size
+    spot = cam0.floor_point(np.array([0.5 * w, 0.8 * h]))
+    if np.all(np.isfinite(spot)):
+        model = BodyModel(height_m)
+        q = model.ground(model.neutral(float(spot[0]), float(spot[1])))
+        A, B, rA, rB = model.capsules(q)
+        masks = [render_mask(*project_capsules(c, A, B, rA, rB), c.size) for c in cameras]
+        tracker = SequenceTracker(cameras, height_m, cfg, rng=np.random.default_rng(0))
+        tracker.step(masks)
+        tracker.step(masks)
+    return time.perf_counter() - t0
+
+
+def _other_parts(run: dict[str, float]) -> dict[str, float]:
+    """A run's ``other`` seconds split into named parts that sum to it.
+
+    ``open``: probing the videos and cameras; ``background_*``: the clip's own
+    background (decoding its samples, the medians, the first frame's probe;
+    zero when no background was estimated); ``result``: the analyze JSON,
+    less the gait that runs inside it (timed as ``gait``); ``rest``: what no
+    clock covers (the tracker's set-up, the logs). With several runs the
+    bench gives each part's median, which need not sum to the median ``other``.
+    """
+    other = run["total_s"] - run["segment_s"] - run["track_s"] - run["gait_s"]
+    named = {
+        "open": run.get("open_s", 0.0),
+        "background_decode": run.get("background.decode_s", 0.0),
+        "background_estimate": run.get("background.estimate_s", 0.0),
+        "background_probe": run.get("background.probe_s", 0.0),
+    }
+    named["background_rest"] = run.get("background_s", 0.0) - sum(
+        v for k, v in named.items() if k != "open"
+    )
+    named["result"] = run.get("result_s", 0.0) - run["gait_s"]
+    named["rest"] = other - sum(named.values())
+    return named
 
 
 def _gait_seconds(result: dict[str, Any]) -> float:

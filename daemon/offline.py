@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -170,7 +171,10 @@ def log_view_agreement(check: ViewAgreement, what: str, hint: str) -> None:
 
 
 def clip_backgrounds(
-    videos: Sequence[Path], cameras: list[Camera], n_frames: int
+    videos: Sequence[Path],
+    cameras: list[Camera],
+    n_frames: int,
+    timings: dict[str, float] | None = None,
 ) -> list[NDArray[np.uint8] | None]:
     """Each camera's background estimated from its own clip (`estimate_background`).
 
@@ -180,7 +184,11 @@ def clip_backgrounds(
     is written. Returns full-size images, one per camera; None for a camera
     whose first frame shows nobody against that estimate (its background
     model then learns the empty scene from the first frames, as before).
+    ``timings``, when given, gets the seconds of the three parts: decoding the
+    clip (``background.decode_s``), the medians (``background.estimate_s``) and
+    the first frame's probe (``background.probe_s``).
     """
+    clock = time.perf_counter()
     caps, _, _ = open_videos(videos, cameras)
     wanted = set(np.linspace(0, max(n_frames - 1, 0), BACKGROUND_SAMPLES).round().astype(int))
     samples: list[list[NDArray[np.uint8]]] = [[] for _ in caps]
@@ -202,6 +210,7 @@ def clip_backgrounds(
     finally:
         for cap in caps:
             cap.release()
+    spent = {"decode_s": time.perf_counter() - clock, "estimate_s": 0.0, "probe_s": 0.0}
     images = []
     for cam, size, frames in zip(cameras, sizes, samples, strict=True):
         if len(frames) < 3:
@@ -209,9 +218,13 @@ def clip_backgrounds(
                 f"camera [{cam.table}]: only {len(frames)} frame(s) could be read to estimate "
                 "the background; give --background IMAGE of the empty scene"
             )
+        clock = time.perf_counter()
         bg = estimate_background(frames)
+        spent["estimate_s"] += time.perf_counter() - clock
+        clock = time.perf_counter()
         probe = SilhouetteExtractor(background=bg)
         probe.apply(frames[0])
+        spent["probe_s"] += time.perf_counter() - clock
         if probe.last is None:
             # the first frame shows the empty scene: the background model learns it there,
             # as with a person who walks into an empty room
@@ -224,6 +237,8 @@ def clip_backgrounds(
             "given, so the background was estimated from %d frames of the clip (temporal "
             "median, people left out)", cam.table, len(frames),
         )  # fmt: skip
+    if timings is not None:
+        timings.update({f"background.{k}": v for k, v in spent.items()})
     return images
 
 
@@ -375,8 +390,12 @@ def analyze_videos(
     ``level_progress(done, total)`` follows it as ``progress`` follows the
     tracking. ``timings``, when given, receives the seconds spent decoding and
     segmenting (``segment_s``, both passes) and tracking (``track_s``), and
-    the number of likelihood evaluations (``likelihoods``), for the benchmark.
+    the number of likelihood evaluations (``likelihoods``), for the benchmark;
+    also the seconds of the parts outside both: opening the videos
+    (``open_s``), the clip's background (``background_s``, with its parts from
+    `clip_backgrounds`) and building the result (``result_s``, the gait included).
     """
+    clock = time.perf_counter()
     height_m = check_height(height_m)
     cameras = fit_cameras_to_videos(videos, cameras)
     caps, video_fps, n_frames = open_videos(videos, cameras)
@@ -389,11 +408,14 @@ def analyze_videos(
         raise AnalyzeError(f"{len(backgrounds)} --background image(s) for {len(cameras)} camera(s)")
     # a person in view from the first frame leaves no empty-room frame to learn from:
     # without --background, the clip's own median is the background
+    spent: dict[str, float] = {"open_s": time.perf_counter() - clock}
+    clock = time.perf_counter()
     images: list[NDArray[np.uint8] | None] = (
         [load_background(bg, cam) for bg, cam in zip(backgrounds, cameras, strict=True)]
         if backgrounds
-        else clip_backgrounds(videos, cameras, n_frames)
+        else clip_backgrounds(videos, cameras, n_frames, spent)
     )
+    spent["background_s"] = time.perf_counter() - clock
 
     def extractors() -> list[SilhouetteExtractor]:
         return [SilhouetteExtractor(background=img) for img in images]
@@ -421,6 +443,7 @@ def analyze_videos(
         track_s = result.seconds["floor_level"] + result.seconds["tracking"]
         timings.update(segment_s=segment_s, track_s=track_s, likelihoods=float(result.likelihoods))
         timings.update({k: v for k, v in result.seconds.items() if k.startswith("stage.")})
+        timings.update(spent)
     if counts["read"] == 0:
         raise AnalyzeError(f"video {videos[0]}: no frame could be decoded")
     if not result.tracked:
@@ -429,9 +452,13 @@ def analyze_videos(
             "learnt background (give --background IMAGE if the person is there from the first "
             "frame)"
         )
-    return build_result(
+    clock = time.perf_counter()
+    out = build_result(
         result, cameras, height_m, frames_read=counts["read"], corrupt=counts["corrupt"]
     )
+    if timings is not None:
+        timings["result_s"] = time.perf_counter() - clock
+    return out
 
 
 def build_result(

@@ -23,6 +23,18 @@ the commit before a change, so both are measured in the same session::
 On a shared machine compare the CPU seconds with ``NUMBA_NUM_THREADS=1`` (the
 work itself) and the wall seconds of alternating runs; print ``uptime``.
 
+``--bench`` runs `gaitwatch bench`'s whole episode (`daemon.bench.run_bench`:
+decode, the clip's background, segment, track, gait) ``--repeat`` times in one
+process instead, and prints each run's seconds (the first run loads the
+compiled kernels; the others are warm, as the daemon's workers are after
+their warm-up) with the bench's split of them; with ``--tree`` it runs
+another checkout's bench, so two trees alternate::
+
+    for i in 1 2 3; do
+      .venv/bin/python scripts/ab_tracking.py --bench --tree /tmp/base --repeat 3
+      .venv/bin/python scripts/ab_tracking.py --bench --repeat 3
+    done
+
 ``--components OLD`` times the compiled pieces of this tree against those of
 the checkout OLD in one process, alternating call by call (the least noisy
 A/B a shared machine allows): the likelihood kernel, the kinematics, the
@@ -159,6 +171,43 @@ def components(old: Path, setup: str, rounds: int) -> int:
     return 0 if all(v["same"] for k, v in out.items() if isinstance(v, dict)) else 1
 
 
+def bench(args: argparse.Namespace) -> int:
+    """The bench's whole episode ``--repeat`` times: each run's seconds, cold and warm."""
+    import statistics
+
+    import gaitwatch.tracker as package
+    from gaitwatch.daemon.bench import run_bench
+
+    c0 = time.process_time()
+    out = run_bench(
+        setup=args.setup, paper=args.paper, seconds=args.seconds, seed=args.seed,
+        repeat=args.repeat,
+    )  # fmt: skip
+    runs = out["runs_total_s"]
+    warm = runs[1:] or runs
+    print(
+        json.dumps(
+            {
+                "tree": str(Path(package.__file__).resolve().parent.parent),
+                "mode": "bench",
+                "config": out["config"],
+                "setup": args.setup,
+                "runs_total_s": runs,
+                "runs_fps": out["runs_fps"],
+                "cold_total_s": runs[0],
+                "warm_total_s": round(statistics.median(warm), 3),
+                "warm_rtf": round(statistics.median(warm) / out["walk_s"], 4),
+                "seconds": out["seconds"],
+                "mpjpe_lower_m": out["mpjpe_lower_m"],
+                "likelihoods_per_frame": out["likelihoods_per_frame"],
+                "cpu_s_all": round(time.process_time() - c0, 2),
+                "loadavg": out["loadavg_1min"],
+            }
+        )
+    )
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--setup", choices=("side", "two"), default="side")
@@ -171,6 +220,7 @@ def main() -> int:
     ap.add_argument("--compare", nargs=2, metavar="NPZ", help="compare two --dofs files")
     ap.add_argument("--components", type=Path, metavar="OLD", help="time pieces against OLD's")
     ap.add_argument("--rounds", type=int, default=15, help="--components: alternations")
+    ap.add_argument("--bench", action="store_true", help="time the bench's whole episode")
     args = ap.parse_args()
     if args.compare:
         return compare(*args.compare)
@@ -182,6 +232,8 @@ def main() -> int:
         run_in_tree(args.tree, argv[:i] + argv[i + 2 :])
     if args.repeat < 1:
         raise SystemExit(f"--repeat {args.repeat}: give a number of passes >= 1")
+    if args.bench:
+        return bench(args)
 
     import numpy as np
 

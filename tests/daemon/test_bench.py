@@ -42,6 +42,14 @@ def test_bench_measures_the_shipped_defaults_and_the_paper(
         assert sec["total"] >= 0.99 * (sec["segmentation"] + sec["tracking"] + sec["gait"])
         parts = sec["segmentation"] + sec["tracking"] + sec["gait"] + sec["other"]
         assert parts == pytest.approx(sec["total"], abs=2e-3) and sec["other"] >= -1e-3
+        # "other" is split into named parts that sum to it; the scene's first frame is the
+        # empty room, so the clip's background is estimated (and then not used)
+        other = sec["other_parts"]
+        assert sum(other.values()) == pytest.approx(sec["other"], abs=2e-3)
+        assert other["background_decode"] > 0 and other["background_estimate"] > 0
+        assert min(other.values()) >= -2e-3 and other["rest"] < 0.5 * sec["other"] + 0.05
+        # the kernels were loaded before the timed run, as a daemon worker loads them
+        assert out["warm_up_s"] > 0
         assert out["episode_rtf"] == pytest.approx(sec["total"] / out["walk_s"], rel=1e-3)
         assert out["episode_fps"] == pytest.approx(out["frames_read"] / sec["total"], rel=1e-3)
         # the tracker's stages (hindsight among them) account for its time
