@@ -181,7 +181,7 @@ def _run(
         for _ in range(repeat):
             timings: dict[str, float] = {}
             load = os.getloadavg()[0]
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             result = analyze_videos(
                 paths.videos,
                 cams,
@@ -191,6 +191,7 @@ def _run(
                 timings=timings,
             )
             timings["total_s"] = time.perf_counter() - t0
+            timings["cpu_s"] = time.process_time() - c0  # every thread's, the work itself
             timings["gait_s"] = _gait_seconds(result)
             timings["loadavg_1min"] = load
             runs.append(timings)
@@ -241,6 +242,8 @@ def _run(
         # loading the compiled kernels before the timed runs, as a daemon worker does
         "warm_up_s": _round(warm_up_s, 3),
         "runs_total_s": [_round(r["total_s"], 3) for r in runs],
+        # CPU seconds of each run, all threads: on a shared machine less noisy than the wall
+        "runs_cpu_s": [_round(r["cpu_s"], 3) for r in runs],
         "runs_fps": [round(n / r["track_s"], 2) if r["track_s"] > 0 else None for r in runs],
         "loadavg_1min": [_round(r["loadavg_1min"], 2) for r in runs],
         "cores": numba.get_num_threads(),

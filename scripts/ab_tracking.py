@@ -194,6 +194,7 @@ def bench(args: argparse.Namespace) -> int:
                 "setup": args.setup,
                 "runs_total_s": runs,
                 "runs_fps": out["runs_fps"],
+                "runs_cpu_s": out.get("runs_cpu_s"),
                 "cold_total_s": runs[0],
                 "warm_total_s": round(statistics.median(warm), 3),
                 "warm_rtf": round(statistics.median(warm) / out["walk_s"], 4),

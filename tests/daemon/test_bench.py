@@ -50,6 +50,7 @@ def test_bench_measures_the_shipped_defaults_and_the_paper(
         assert min(other.values()) >= -2e-3 and other["rest"] < 0.5 * sec["other"] + 0.05
         # the kernels were loaded before the timed run, as a daemon worker loads them
         assert out["warm_up_s"] > 0
+        assert len(out["runs_cpu_s"]) == 1 and out["runs_cpu_s"][0] > 0
         assert out["episode_rtf"] == pytest.approx(sec["total"] / out["walk_s"], rel=1e-3)
         assert out["episode_fps"] == pytest.approx(out["frames_read"] / sec["total"], rel=1e-3)
         # the tracker's stages (hindsight among them) account for its time
