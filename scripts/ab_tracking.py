@@ -35,6 +35,11 @@ another checkout's bench, so two trees alternate::
       .venv/bin/python scripts/ab_tracking.py --bench --repeat 3
     done
 
+``--episode`` times the same path without the bench's extras: the bench scene
+rendered once, one untimed `analyze_videos` (loads the kernels), then
+``--repeat`` timed ones, each one's wall and CPU seconds, and a digest of its
+analyze JSON, so two trees' results can be compared byte for byte.
+
 ``--components OLD`` times the compiled pieces of this tree against those of
 the checkout OLD in one process, alternating call by call (the least noisy
 A/B a shared machine allows): the likelihood kernel, the kinematics, the
@@ -209,6 +214,58 @@ def bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def episode(args: argparse.Namespace) -> int:
+    """`analyze_videos` on the bench scene, warm, ``--repeat`` times: seconds and result digest."""
+    import hashlib
+    import logging
+    import statistics
+
+    import numpy as np
+
+    import gaitwatch.tracker as package
+    from gaitwatch.daemon.bench import bench_config, make_scene
+    from gaitwatch.daemon.offline import analyze_videos, load_calibration_file
+    from gaitwatch.daemon.scene_files import read_ground_truth
+
+    logging.disable(logging.WARNING)  # the analysis's warnings are the same every run
+    cfg = bench_config(paper=args.paper)
+    walls, cpus, digests = [], [], set()
+    with tempfile.TemporaryDirectory(prefix="gaitwatch-ab-") as tmp:
+        paths, _ = make_scene(
+            Path(tmp), trial=None, setup=args.setup, seconds=args.seconds, seed=args.seed
+        )
+        cams = load_calibration_file(paths.calibration)
+        height = float(read_ground_truth(paths.ground_truth).get("height_m") or 1.72)
+        for k in range(args.repeat + 1):
+            t0, c0 = time.perf_counter(), time.process_time()
+            result = analyze_videos(
+                paths.videos, cams, height, tracker_config=cfg, rng=np.random.default_rng(args.seed)
+            )
+            if k == 0:
+                continue  # loads the compiled kernels, as a worker's warm-up does
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
+            digests.add(hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest())
+    walk_s = result["frames_read"] / result["fps"]
+    print(
+        json.dumps(
+            {
+                "tree": str(Path(package.__file__).resolve().parent.parent),
+                "mode": "episode",
+                "config": "paper" if args.paper else "shipped",
+                "setup": args.setup,
+                "wall_s": [round(w, 3) for w in walls],
+                "cpu_s": [round(c, 3) for c in cpus],
+                "rtf_median": round(statistics.median(walls) / walk_s, 4),
+                "cpu_median": round(statistics.median(cpus), 3),
+                "result_sha256": sorted(digests),
+                "loadavg": [round(x, 2) for x in os.getloadavg()],
+            }
+        )
+    )
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--setup", choices=("side", "two"), default="side")
@@ -222,6 +279,7 @@ def main() -> int:
     ap.add_argument("--components", type=Path, metavar="OLD", help="time pieces against OLD's")
     ap.add_argument("--rounds", type=int, default=15, help="--components: alternations")
     ap.add_argument("--bench", action="store_true", help="time the bench's whole episode")
+    ap.add_argument("--episode", action="store_true", help="time analyze_videos, warm")
     args = ap.parse_args()
     if args.compare:
         return compare(*args.compare)
@@ -235,6 +293,8 @@ def main() -> int:
         raise SystemExit(f"--repeat {args.repeat}: give a number of passes >= 1")
     if args.bench:
         return bench(args)
+    if args.episode:
+        return episode(args)
 
     import numpy as np
 
