@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from eval_walker_calibration import BODIES, CASES, render, segment  # noqa: E402
+from eval_walker_calibration import BODIES, CASES, SEGMENTATIONS, render, segment  # noqa: E402
 
 from gaitwatch.tracker import walker_calibration as new  # noqa: E402
 
@@ -46,13 +46,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("old", type=Path, help="the older tracker/walker_calibration.py")
     ap.add_argument("--seeds", type=int, nargs="+", default=[40, 50])
     ap.add_argument("--body", default="default", choices=BODIES)
+    ap.add_argument(
+        "--segmentation", choices=SEGMENTATIONS, default="product",
+        help="product: as calibrate walker / analyze segment (default); lead-in: the old way",
+    )  # fmt: skip
     args = ap.parse_args(argv)
     versions = (("old", load(args.old)), ("new", new))
     rows: dict[str, list[tuple]] = {"old": [], "new": []}
     for seed in args.seeds:
         for i, case in enumerate(CASES):
             scene, cam, _, height = render(case, 5.0, 20.0, seed + i, body=args.body)
-            masks = segment(scene.frames[0])[scene.lead_in_frames :]
+            masks = segment(scene.frames[0], args.segmentation)[scene.lead_in_frames :]
             tilt, roll = new.pose_angles(cam)
             line = (
                 f"case {i} seed {seed + i} ({case.cam_h} m, {case.tilt} deg, walk {case.walk_deg}):"

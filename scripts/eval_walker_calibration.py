@@ -40,11 +40,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from gaitwatch.daemon.calibrate.walker import calibration_extractor, frame_samples
 from gaitwatch.synth.normative_walk import simulate_walk
 from gaitwatch.synth.scene import BodyShape, render_scene
 from gaitwatch.synth.scene_setups import look_at, stoop, walkway_walk
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.silhouette import SilhouetteExtractor
+from gaitwatch.tracker.silhouette import SilhouetteExtractor, estimate_background
 from gaitwatch.tracker.walker_calibration import calibrate_walker, pose_angles
 
 
@@ -157,8 +158,23 @@ def render(
     return scene, cam, d, height
 
 
-def segment(frames: np.ndarray) -> list[np.ndarray]:
-    ext = SilhouetteExtractor()
+#: How the rendered frames are segmented: "product" as `calibrate walker` and `analyze` without
+#: --calib do (`calibration_extractor`, primed with the clip's samples); "lead-in": a
+#: learning extractor that sees the rendered empty room first (what this script measured before
+#: round 3, while the product segmented in image mode at 640 px, which read 6.8 cm rms against
+#: the lead-in's 2.5 cm, focal given, 24 walks of the tuning seeds, docs/tracker-decisions.md).
+SEGMENTATIONS = ("product", "lead-in")
+
+
+def segment(frames: np.ndarray, how: str = "product") -> list[np.ndarray]:
+    """Masks of every frame (the lead-in's too), segmented as ``how`` says (`SEGMENTATIONS`)."""
+    if how == "lead-in":
+        ext = SilhouetteExtractor()
+    elif how == "product":
+        picked = frame_samples(frames)
+        ext = calibration_extractor(estimate_background(picked), picked)
+    else:
+        raise ValueError(f"segmentation {how!r}: give one of {', '.join(SEGMENTATIONS)}")
     return [ext.apply(f) for f in frames]
 
 
@@ -170,6 +186,7 @@ def evaluate(
     true_masks: bool,
     bodies: list[str],
     trial: str | None = None,
+    how: str = "product",
 ) -> bool:
     worst = {"h": 0.0, "tilt": 0.0, "roll": 0.0, "f": 0.0}
     counts = {"rows": 0, "ok": 0, "refused": 0}
@@ -177,7 +194,7 @@ def evaluate(
     for body in bodies:
         for seed in seeds:
             print(f"-- body {body}, walk {trial or 'normative'}, seed {seed} (case i: seed + i)")
-            ok = _evaluate(cases, seconds, fps, seed, true_masks, body, trial, worst, counts)
+            ok = _evaluate(cases, seconds, fps, seed, true_masks, body, trial, worst, counts, how)
             all_ok &= ok
     print(
         f"over {counts['rows']} rows: {counts['ok']} within the targets, {counts['refused']} "
@@ -198,6 +215,7 @@ def _evaluate(
     trial: str | None,
     worst: dict[str, float],
     counts: dict[str, int],
+    how: str = "product",
 ) -> bool:
     print(
         f"{'cam_h':>5} {'tilt':>5} {'roll':>5} {'focal':>6} {'walk':>4} {'f?':>5} {'dH':>5} | "
@@ -207,7 +225,7 @@ def _evaluate(
     all_ok = True
     for i, case in enumerate(cases):
         scene, cam, _, height = render(case, seconds, fps, seed + i, body=body, trial=trial)
-        masks = list(scene.masks[0]) if true_masks else segment(scene.frames[0])
+        masks = list(scene.masks[0]) if true_masks else segment(scene.frames[0], how)
         masks = masks[scene.lead_in_frames :]
         t0 = time.time()
         counts["rows"] += 1
@@ -399,6 +417,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--true-masks", action="store_true", help="the renderer's masks, no segmentation"
     )
+    ap.add_argument(
+        "--segmentation",
+        choices=SEGMENTATIONS,
+        default="product",
+        help="product: as calibrate walker / analyze segment (default); lead-in: the old way",
+    )
     ap.add_argument("--model", action="store_true", help="print the walker model's constants")
     ap.add_argument("--only", type=int, nargs="*", help="case numbers to run")
     args = ap.parse_args(argv)
@@ -412,7 +436,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.give_focal:
         cases = tuple(replace(c, focal_given=True) for c in cases)
     ok = evaluate(cases, args.seconds, args.fps, args.seeds, args.true_masks, args.body,
-                  args.trial)  # fmt: skip
+                  args.trial, args.segmentation)  # fmt: skip
     return 0 if ok else 1
 
 

@@ -18,7 +18,7 @@ Recommended use (what `analyze` without a calibration calls)::
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,8 +40,10 @@ logger = logging.getLogger(__name__)
 
 #: Frames sampled over the clip for its median background.
 BACKGROUND_SAMPLES = 31
-#: Segmentation width: a height is read off the silhouette's ends, so finer than the tracker's.
-WORK_WIDTH = 640
+#: Segmentation width of frames at least twice as wide (`calibration_extractor`); it was 640, in
+#: image mode, which on 640x480 rendered walks left the camera 6.8 cm off (rms, 24 walks of the
+#: tuning seeds 0, 10, 20, focal given) against 2.5 cm for MOG2 at 320.
+WORK_WIDTH = 320
 
 
 class WalkerRefused(CalibrationRefused):
@@ -69,25 +71,87 @@ class WalkerReport:
     text: str
 
 
-def clip_background(video: Path, samples: int = BACKGROUND_SAMPLES) -> NDArray[np.uint8]:
-    """The empty scene from ``samples`` frames spread over the whole clip, held in memory only
-    (`silhouette.estimate_background`, as `analyze` estimates it)."""
+def clip_samples(video: Path, samples: int = BACKGROUND_SAMPLES) -> list[NDArray[np.uint8]]:
+    """``samples`` frames spread over the whole clip, held in memory only."""
     with FrameSource(str(video)) as src:
         count = src.info.frame_count
         step = max(1, count // samples) if count > 0 else 1
         picked = [frame for _, frame in src.frames(step=step, max_frames=samples)]
     if len(picked) < 3:
         raise SourceError(f"{video}: only {len(picked)} frame(s) could be read")
-    return estimate_background(picked)
+    return picked
+
+
+def clip_background(video: Path, samples: int = BACKGROUND_SAMPLES) -> NDArray[np.uint8]:
+    """The empty scene from ``samples`` frames spread over the whole clip, held in memory only
+    (`silhouette.estimate_background`, as `analyze` estimates it)."""
+    return estimate_background(clip_samples(video, samples))
+
+
+def frame_samples(
+    frames: Sequence[NDArray[np.uint8]], samples: int = BACKGROUND_SAMPLES
+) -> list[NDArray[np.uint8]]:
+    """`clip_samples` of frames already in memory (every ``len // samples``-th frame, at most
+    ``samples``), for the evaluation on rendered walks."""
+    step = max(1, len(frames) // samples)
+    return list(frames[::step][:samples])
+
+
+def empty_views(
+    samples: Sequence[NDArray[np.uint8]], background: NDArray[np.uint8], threshold: float = 30.0
+) -> list[NDArray[np.uint8]]:
+    """The samples with whoever passes painted over by the background: where a pixel is farther
+    than ``threshold`` (BGR distance) from it, grown by about 1/150 of the width. The rest keeps
+    the camera's own noise, which the segmentation's background model learns from them."""
+    bg = np.asarray(background)
+    grow = max(3, 2 * (bg.shape[1] // 320) + 1)
+    kernel = np.ones((grow, grow), np.uint8)
+    out = []
+    for frame in samples:
+        far = np.linalg.norm(frame.astype(np.float32) - bg.astype(np.float32), axis=2) > threshold
+        far = cv2.dilate(far.astype(np.uint8), kernel) > 0
+        out.append(np.where(far[..., None], bg, frame).astype(np.uint8))
+    return out
+
+
+def calibration_extractor(
+    background: NDArray[np.uint8], samples: Sequence[NDArray[np.uint8]] = ()
+) -> SilhouetteExtractor:
+    """The segmentation a walker calibration reads its silhouettes from.
+
+    Frames at least twice `WORK_WIDTH` wide: the learning (MOG2) extractor at `WORK_WIDTH`,
+    first shown the background and then the clip's ``samples`` with the walker painted over
+    (`empty_views`), so it starts from the empty scene with the camera's noise learnt and
+    freezes its learning around the walker from the first frame. Narrower frames: the image
+    mode (a fixed difference against ``background``, with its blur and shadow rules), at their
+    own width.
+
+    Why: on 640x480 rendered walks the image mode's blur and shadow rules moved the
+    silhouette's ends by a few pixels, enough to tilt the fitted camera by 1-2 degrees (focal
+    given, held-out seeds 40 and 50, `scripts/eval_walker_calibration.py`: 3 of 8 square-on
+    views within 3 cm / 1 degree, worst 11.6 cm; this way 8 of 8, worst 2.7 cm). MOG2 needs
+    the noise averaged by the scaling down: at a frame's own width it read 1.5 m and 2.0 m
+    cameras 11-25 cm high on 320x240 walks where the image mode read 5-11 cm; and shown the
+    noise-free median alone (no samples) its spread stays at MOG2's initial one and the noise
+    joins the silhouette (+12.7 and +15.4 cm on two held-out walks). docs/tracker-decisions.md.
+    """
+    bg = np.asarray(background)
+    if bg.shape[1] < 2 * WORK_WIDTH:
+        return SilhouetteExtractor(SegmentationParams(work_width=bg.shape[1]), background=bg)
+    ext = SilhouetteExtractor(SegmentationParams(work_width=WORK_WIDTH))
+    for frame in [bg, *empty_views(samples, bg)]:
+        ext.apply(frame)
+    return ext
 
 
 def _masks(
     video: Path,
     background: NDArray[np.uint8],
+    samples: Sequence[NDArray[np.uint8]],
     progress: Callable[[int], None] | None,
     counter: list[int],
 ) -> Iterator[NDArray[np.bool_]]:
-    ext = SilhouetteExtractor(SegmentationParams(work_width=WORK_WIDTH), background=background)
+    ext = calibration_extractor(background, samples)
     with FrameSource(str(video)) as src:
         for n, (_, frame) in enumerate(src.frames()):
             counter[0] = n + 1
@@ -133,8 +197,9 @@ def calibrate_from_video(
     video = Path(video_path)
     if not video.is_file():
         raise SourceError(f"{video}: no such video file")
+    picked = clip_samples(video)
     if background is None:
-        bg = clip_background(video)
+        bg = estimate_background(picked)
         where = f"the clip's median of {BACKGROUND_SAMPLES} frames"
     else:
         bg = background
@@ -142,7 +207,7 @@ def calibrate_from_video(
     size = (int(bg.shape[1]), int(bg.shape[0]))
     counter = [0]
     res = calibrate_walker(
-        _masks(video, bg, progress, counter),
+        _masks(video, bg, picked, progress, counter),
         size,
         height_m,
         focal_px=focal_px,

@@ -100,3 +100,39 @@ def test_calibrate_from_video_returns_the_camera_and_report(walk_video) -> None:
     assert len(cams) == 1 and cams[0].size == SIZE
     assert report.frames_read == 45 and "median" in report.background
     assert report.text.startswith("camera ")
+
+
+def test_wide_frames_are_segmented_by_a_model_that_learnt_the_empty_scene_first() -> None:
+    """640-px frames: the learning segmentation, shown the background and the clip's samples
+    with the walker painted over, reads this side view's camera +1.8 cm and 0.3 degrees off
+    (the image mode at 640 px that calibrate walker used before: +8.9 cm and 1.6 degrees);
+    a narrower clip keeps the image mode."""
+    from gaitwatch.daemon.calibrate.walker import (
+        calibration_extractor,
+        empty_views,
+        frame_samples,
+    )
+    from gaitwatch.tracker.silhouette import estimate_background
+    from gaitwatch.tracker.walker_calibration import calibrate_walker
+
+    rng = np.random.default_rng(2)
+    size, focal, cam_h, tilt = (640, 480), 600.0, 1.5, 12.0
+    pos = np.array([0.0, -3.2, cam_h])
+    cam = look_at(pos, pos + [0.0, 1.0, -np.tan(np.radians(tilt))], size=size, focal_px=focal,
+                  dist=(0.0, 0.0, 0.0, 0.0))  # fmt: skip
+    walk = simulate_walk(5.0, 20.0, speed_mps=1.2, start_xy=(-3.0, 0.0), rng=rng)
+    scene = render_scene(walk.points, [cam], rng=rng, lead_in_frames=20)
+    frames = scene.frames[0]
+    picked = frame_samples(frames)
+    bg = estimate_background(picked)
+    painted = empty_views(picked, bg)
+    assert len(painted) == len(picked) == 31
+    ext = calibration_extractor(bg, picked)
+    assert ext.params.work_width == 320 and ext.frames == 32  # the background, then 31 views
+    masks = [ext.apply(f) for f in frames][20:]
+    res = calibrate_walker(masks, size, 1.72, focal_px=focal)
+    assert res.camera is not None, res.refusal
+    assert abs(res.height_m - cam_h) < 0.03
+    assert abs(res.pitch_deg - pose_angles(cam)[0]) < 1.0
+    narrow = calibration_extractor(bg[::2, ::2].copy())
+    assert narrow.params.work_width == 320 and narrow.frames == 0  # image mode, as before
