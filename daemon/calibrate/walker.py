@@ -130,8 +130,8 @@ def calibration_extractor(
     silhouette's ends by a few pixels, enough to tilt the fitted camera by 1-2 degrees (focal
     given, held-out seeds 40 and 50, `scripts/eval_walker_calibration.py`: 3 of 8 square-on
     views within 3 cm / 1 degree, worst 11.6 cm; this way 8 of 8, worst 2.7 cm). MOG2 needs
-    the noise averaged by the scaling down: at a frame's own width it read 1.5 m and 2.0 m
-    cameras 11-25 cm high on 320x240 walks where the image mode read 5-11 cm; and shown the
+    the noise averaged by the scaling down: at a frame's own width it read three 320x240
+    side walks' cameras 10-20 cm high where the image mode read 5-11 cm; and shown the
     noise-free median alone (no samples) its spread stays at MOG2's initial one and the noise
     joins the silhouette (+12.7 and +15.4 cm on two held-out walks). docs/tracker-decisions.md.
     """
