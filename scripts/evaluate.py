@@ -23,6 +23,10 @@ body, a 0.5 degree / 10 mm calibration error), ``exact`` (the same with the
 true calibration), ``heavy`` and ``thin`` bodies, ``stooped`` (trunk 20
 degrees forward), ``far`` (side view from 7 m, walk lengthened to 10 s). The
 mocap trials need ``../shared/data``; ``normative`` (the built-in walk) does not.
+
+Set-ups: ``side`` (one camera square on to the walk), ``two`` (two cameras in
+the room's corners, 90 degrees apart), ``corner`` (the first of those alone: one
+camera that sees the walk at 45 degrees, coming toward it, then across).
 Seeds 0-5 were those tuned on in earlier rounds; report on others.
 """
 
@@ -83,8 +87,13 @@ class Run:
     seed: int
 
 
+#: The set-ups and the rendered scene each one reads (``corner``: the two views' first camera).
+SETUPS: dict[str, str] = {"side": "side", "two": "two", "corner": "two"}
+
+
 def scene(run: Run) -> tuple[Any, dict[str, Any]]:
     """The rendered scene of a run (cached) and its ground truth."""
+    run = dataclasses.replace(run, setup=SETUPS[run.setup])
     if run.trial == "normative":
         if run.variant != "plain":
             raise SystemExit("the built-in walk has only the 'plain' variant")
@@ -133,11 +142,14 @@ def evaluate(
     scene's world for scoring (the file's cameras still decide what is in view)."""
     paths, truth = scene(run)
     cams = load_calibration_file(paths.calibration)
+    videos = list(paths.videos)
+    if run.setup == "corner":
+        cams, videos = cams[:1], videos[:1]
     height = stated_height(float(truth["height_m"]), run.seed, height_error_cm)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     result = analyze_videos(
-        paths.videos, cameras or cams, height, tracker_config=config,
+        videos, cameras or cams, height, tracker_config=config,
         rng=np.random.default_rng(run.seed), timings=timings,
     )  # fmt: skip
     took = time.perf_counter() - t0
@@ -161,7 +173,11 @@ def evaluate(
         in_view &= inside
         seen_by += inside
     tracked = np.isfinite(est["sacrum"][:, 0]) & in_view
-    side = run.setup == "side"
+    overlap = np.full(n, np.nan)  # the JSON's "weight": Nc / (Nc + Ns + Nm)
+    for f in result["frames"]:
+        if f["index"] < n:
+            overlap[f["index"]] = f["weight"]
+    side = len(cams) == 1  # one view: scored swap-tolerant
     err_true = lower_body_error(est, true_pts)
     err_swap = lower_body_error(est, true_pts, allow_swap=True)
     # per joint, in the labelling each frame scores better with (side) or the true one
@@ -198,6 +214,7 @@ def evaluate(
         "depth_spread_m": float(np.std(depth)) if depth.size else None,
         "gait_error": gait_err, "bouts": len(episodes),
         "likelihoods_per_frame": timings.get("likelihoods", 0.0) / n_tracked,
+        "overlap_mean": _mean(overlap[tracked]),
         "seconds": round(took, 1),
     }  # fmt: skip
 
@@ -229,7 +246,7 @@ def table(rows: list[dict[str, Any]]) -> str:
             vals = [v for v in vals if v is not None]
             return float(np.mean(vals)) if vals else None
 
-        err = "error_swap_m" if setup == "side" else "error_true_m"
+        err = "error_true_m" if setup == "two" else "error_swap_m"
         lines.append(
             f"| {trial} | {variant} | {setup} | {','.join(str(r['seed']) for r in rs)} | "
             f"{_fmt(m('coverage'), 2)} | {_fmt(m(err))} | {_fmt(m('error_true_m'))} | "
@@ -252,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
         help="trial file names in ../shared/data/mocap, 'normative', or 'all'",
     )
     ap.add_argument("--variants", nargs="+", default=["plain"], choices=sorted(VARIANTS))
-    ap.add_argument("--setups", nargs="+", default=["side", "two"], choices=["side", "two"])
+    ap.add_argument("--setups", nargs="+", default=["side", "two"], choices=list(SETUPS))
     ap.add_argument("--seeds", nargs="+", type=int, default=[6, 7])
     ap.add_argument("--height-error-cm", type=float, default=2.0)
     ap.add_argument(
