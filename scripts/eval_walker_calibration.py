@@ -267,7 +267,11 @@ def _evaluate(
 
 
 def analyze_compare(
-    trials: list[str], variants: list[str], seeds: list[int], height_error_cm: float
+    trials: list[str],
+    variants: list[str],
+    seeds: list[int],
+    height_error_cm: float,
+    give_dist: bool = False,
 ) -> bool:
     """The harness's side views tracked with the walker calibration and with the true one.
 
@@ -297,7 +301,9 @@ def analyze_compare(
                 height = harness.stated_height(float(truth["height_m"]), seed, height_error_cm)
                 focal = float(true_cam.K[0, 0])  # as the camera's data sheet would give it
                 try:
-                    cams, report = calibrate_from_video(paths.videos[0], height, focal)
+                    # --give-dist: the lens's distortion known too (calibrate intrinsics)
+                    dist = tuple(true_cam.dist) if give_dist else None
+                    cams, report = calibrate_from_video(paths.videos[0], height, focal, dist=dist)
                 except WalkerRefused as exc:
                     print(f"| {trial} | {variant} | {seed} | refused: {exc} |")
                     all_ok = False
@@ -415,6 +421,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--height-error-cm", type=float, default=2.0, help="with --analyze")
     ap.add_argument(
+        "--give-dist",
+        action="store_true",
+        help="with --analyze: give the walker calibration the lens's true distortion too",
+    )
+    ap.add_argument(
         "--true-masks", action="store_true", help="the renderer's masks, no segmentation"
     )
     ap.add_argument(
@@ -430,7 +441,9 @@ def main(argv: list[str] | None = None) -> int:
         model_numbers(args.seeds[0])
         return 0
     if args.analyze:
-        ok = analyze_compare(args.trials, args.variants, args.seeds, args.height_error_cm)
+        ok = analyze_compare(
+            args.trials, args.variants, args.seeds, args.height_error_cm, args.give_dist
+        )
         return 0 if ok else 1
     cases = CASES if not args.only else tuple(CASES[i] for i in args.only)
     if args.give_focal:

@@ -187,8 +187,10 @@ def calibrate_from_video(
     background: NDArray[np.uint8] | None = None,
     name: str | None = None,
     progress: Callable[[int], None] | None = None,
+    dist: Sequence[float] | None = None,
 ) -> tuple[list[Camera], WalkerReport]:
-    """Calibrate the camera of one video from the person walking through it.
+    """Calibrate the camera of one video from the person walking through it (``dist``: the
+    lens's OpenCV distortion when known, e.g. from `calibrate intrinsics`; none by default).
 
     Returns the one camera (world: floor z = 0, z up, x along the walk) and
     the report. Raises `WalkerRefused` when the walk cannot calibrate,
@@ -212,6 +214,7 @@ def calibrate_from_video(
         height_m,
         focal_px=focal_px,
         hfov_deg=hfov_deg,
+        dist=dist,
         name=name or video.stem,
     )
     if res.refusal is not None or res.camera is None:
