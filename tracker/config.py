@@ -69,6 +69,11 @@ class TrackerConfig:
     apparent_height: float = 1.0
     # The height cue scaled by how tall the estimate's pose stands (a stooped walker).
     depth_pose_height: bool = True
+    # depth_cue: a sideways move that one camera sees alone also carried along the heading
+    # into depth: "several" where it is one of several cameras (the far ends of a room the
+    # others do not cover), "always" for a lone camera too; "off" ships, as neither helped
+    # on the harness's two views nor held on Sports2D (docs/tracker-decisions.md)
+    depth_along_heading: str = "off"
     # ipf: with one camera, the root's noise along its optical axis is scaled by
     # this, since the depth cues set it instead.
     depth_noise_scale: float = 0.33
@@ -112,6 +117,11 @@ class TrackerConfig:
         if unknown:
             raise ValueError(
                 f"stages: unknown stage(s) {', '.join(unknown)}; known: {', '.join(STAGES)}"
+            )
+        if self.depth_along_heading not in ("off", "several", "always"):
+            raise ValueError(
+                f"depth_along_heading={self.depth_along_heading!r}: "
+                "expected 'off', 'several' or 'always'"
             )
         if "ipf" not in self.stages:
             raise ValueError("stages: the paper's 'ipf' iteration must be among them")

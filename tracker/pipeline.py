@@ -73,6 +73,8 @@ class SequenceTracker:
         self.path: deque[NDArray[np.float64]] = deque(maxlen=max(self.config.travel_window, 2))
         #: per camera, the depths its cues gave over the last frames (`stages.depth_cue`)
         self.depth_seen: dict[int, deque[float]] = {}
+        #: per camera, the cues' depths over the last `stages.DEPTH_TREND_FRAMES` frames
+        self.depth_trend: dict[int, deque[float]] = {}
         self.lost = True
         self._last_root: NDArray[np.float64] | None = None  # of the last tracked frame
         self._frames_lost = 0  # frames since then
@@ -118,6 +120,7 @@ class SequenceTracker:
         back.config = replace(back.config, heading_pull=0.0)
         back.path.clear()
         back.depth_seen.clear()
+        back.depth_trend.clear()
         back.lost = False
         return back
 
@@ -211,6 +214,7 @@ class SequenceTracker:
             self._waited = 0
             self.path.clear()
             self.depth_seen.clear()
+            self.depth_trend.clear()
             self._initialise(obs, self._start_origin(masks, origin))
             self.lost = False
             t = self._timed("initialise", t)

@@ -49,6 +49,7 @@ class FrameState:
     origin: NDArray[np.float64]
     shift: NDArray[np.float64]  # (31,) added to every selected particle before the grid
     unseen: NDArray[np.float64] | None = None  # the floor direction no camera sees sideways
+    lateral: NDArray[np.float64] | None = None  # the root's sideways move (`recentre`)
 
 
 Stage = Callable[["SequenceTracker", FrameState], None]
@@ -61,10 +62,32 @@ def recentre(tracker: SequenceTracker, frame: FrameState) -> None:
     if tracker.previous_columns is None:
         return
     root = tracker.ipf.estimate[:3]
-    lateral, frame.unseen = lateral_shift(
+    frame.lateral, frame.unseen = lateral_shift(
         tracker.cameras, tracker.previous_columns, frame.columns, root
     )
-    frame.shift[:2] += lateral
+    frame.shift[:2] += frame.lateral
+
+
+#: The heading must be within this cosine of the seen (sideways) direction for the
+#: sideways move to say how far the walker went in depth (60 degrees).
+ALONG_HEADING_MIN_COS = 0.5
+
+
+def along_heading(
+    lateral: NDArray[np.float64], unseen: NDArray[np.float64], heading_deg: float
+) -> NDArray[np.float64]:
+    """The depth move (2,) that puts a sideways move ``lateral`` (2,) on the heading's line.
+
+    ``unseen`` is the unit floor direction no camera sees sideways; the seen one is
+    perpendicular to it. Zero when the heading is within 60 degrees of ``unseen``
+    (walking at or away from the camera, the sideways move says little).
+    """
+    h = np.array([np.cos(np.radians(heading_deg)), np.sin(np.radians(heading_deg))])
+    seen = np.array([-unseen[1], unseen[0]])
+    across = float(np.dot(seen, h))
+    if abs(across) < ALONG_HEADING_MIN_COS:
+        return np.zeros(2)
+    return float(np.dot(seen, lateral)) / across * float(np.dot(unseen, h)) * unseen
 
 
 def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
@@ -84,6 +107,16 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     seen, was walked back at 5 cm a frame over 40 frames and her walk read as turns.
     With several cameras the others fix the depth again as soon as they see, so a
     frame one camera sees alone takes its cue as it is.
+
+    A smoothed cue lags a walker whose depth changes (0.15-0.19 m behind one crossing
+    a corner camera's view at 45 degrees). With ``depth_along_heading`` the sideways
+    move is also carried along the heading into depth (a person walks where they
+    face), but only where the cue's own trend over its last ``DEPTH_TREND_FRAMES``
+    frames confirms that much motion in depth: a heading 37 degrees off the walk
+    (sarwesh's first frames) would otherwise drift the root, and the heading, which
+    follows the root's path, with it. Off by default: for a lone camera ("always")
+    Sports2D's wandering heading still got through, and for one of several
+    ("several") the harness's two views were no better (docs/tracker-decisions.md).
     """
     if frame.unseen is None:
         return
@@ -110,6 +143,8 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
         here = float(np.dot(root[:2], axis))
         seen = tracker.depth_seen.setdefault(k, deque(maxlen=cfg.depth_cue_frames if lone else 1))
         seen.append(here + float(np.mean(cues)))
+        trend = tracker.depth_trend.setdefault(k, deque(maxlen=DEPTH_TREND_FRAMES))
+        trend.append(seen[-1])
         move = float(np.median(seen)) - here
         moves.append(move * axis)
     if moves:
@@ -118,6 +153,50 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
         if lone and length > cfg.depth_step_max_m and not _cue_agrees(tracker, cfg):
             step *= cfg.depth_step_max_m / length
         frame.shift[:2] += step
+    along = cfg.depth_along_heading == "always" or (
+        cfg.depth_along_heading == "several" and not lone
+    )
+    if along and frame.lateral is not None and len(moves) == 1:
+        frame.shift[:2] += _confirmed_along_heading(tracker, frame)
+
+
+#: Frames over which the depth cue's trend must confirm a move carried along the heading.
+DEPTH_TREND_FRAMES = 10
+#: The most the heading may be off the root's travel for a move to be carried along it.
+ALONG_HEADING_TRAVEL_DEG = 20.0
+
+
+def _confirmed_along_heading(tracker: SequenceTracker, frame: FrameState) -> NDArray[np.float64]:
+    """The sideways move carried along the heading into depth, where the heading is within
+    ``ALONG_HEADING_TRAVEL_DEG`` of the root's travel over the last ``travel_window`` frames
+    and the one seeing camera's cue trend (metres a frame along its ray, a least-squares
+    slope) goes the same way and at least half as fast; otherwise nothing. Sports2D's
+    tracked heading wandered 30-90 degrees off her walk, which the trend alone let through
+    on 26 frames (cadence 98.3 -> 107.2 steps/min against MediaPipe's 96.9)."""
+    assert frame.lateral is not None and frame.unseen is not None
+    heading = float(tracker.ipf.estimate[3])
+    cfg = tracker.config
+    if len(tracker.path) < tracker.path.maxlen:
+        return np.zeros(2)
+    off = travel_axis_offset(
+        np.array(tracker.path), heading, cfg.travel_min_m, backward=cfg.walk_backward
+    )
+    if off is None or abs(off) > ALONG_HEADING_TRAVEL_DEG:
+        return np.zeros(2)
+    move = along_heading(frame.lateral, frame.unseen, heading)
+    if not move.any():
+        return move
+    k = next(k for k, mask in enumerate(frame.masks) if mask.any() and k in tracker.depth_trend)
+    trend = tracker.depth_trend[k]
+    if len(trend) < DEPTH_TREND_FRAMES:
+        return np.zeros(2)
+    direction = floor_direction(tracker.cameras[k])
+    assert direction is not None  # the cue was taken along it
+    slope = float(np.polyfit(np.arange(len(trend)), np.asarray(trend), 1)[0])
+    along = float(np.dot(move, direction[0]))
+    if along * slope <= 0 or abs(slope) < 0.5 * abs(along):
+        return np.zeros(2)
+    return move
 
 
 def _cue_agrees(tracker: SequenceTracker, cfg: TrackerConfig) -> bool:
