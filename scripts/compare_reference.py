@@ -165,7 +165,10 @@ def leg_span_ratio(
 
 
 def summarize(
-    scores: Scores, frames: NDArray[np.int64], person_px: float, worst: int = 8,
+    scores: Scores,
+    frames: NDArray[np.int64],
+    person_px: float,
+    worst: int = 8,
     target_pct: float = 8.0,
 ) -> dict:
     """Medians per joint, per joint kind and overall (as % of ``person_px`` and pixels).
@@ -201,26 +204,31 @@ def summarize(
         d = d[np.isfinite(d).all(axis=1)]
         return [round(float(v), 1) for v in np.median(d, axis=0)] if d.size else [None, None]
 
-    per_joint = {name: {**stats(e[:, j]), "bias_px": bias(scores.delta[:, j])}
-                 for j, name in enumerate(JOINTS)}
+    per_joint = {
+        name: {**stats(e[:, j]), "bias_px": bias(scores.delta[:, j])}
+        for j, name in enumerate(JOINTS)
+    }
     kinds = {}
     for k in ("hip", "knee", "ankle"):
         cols = [j for j, n in enumerate(JOINTS) if n.endswith(k)]
         kinds[k] = {**stats(e[:, cols].ravel()), "bias_px": bias(scores.delta[:, cols])}
     with _quiet():
         frame_mean = np.nanmean(e, axis=1)
-    order = [i for i in np.argsort(-np.nan_to_num(frame_mean, nan=-1.0)) if np.isfinite(
-        frame_mean[i])][:worst]
+    order = [
+        i for i in np.argsort(-np.nan_to_num(frame_mean, nan=-1.0)) if np.isfinite(frame_mean[i])
+    ][:worst]
     worst_frames = []
     for i in order:
         j = int(np.nanargmax(e[i]))
-        worst_frames.append({
-            "frame": int(frames[i]),
-            "mean_pct": round(100 * float(frame_mean[i]) / person_px, 2),
-            "worst_joint": JOINTS[j],
-            "worst_joint_pct": round(100 * float(e[i, j]) / person_px, 2),
-            "swapped": bool(scores.swapped[i]),
-        })
+        worst_frames.append(
+            {
+                "frame": int(frames[i]),
+                "mean_pct": round(100 * float(frame_mean[i]) / person_px, 2),
+                "worst_joint": JOINTS[j],
+                "worst_joint_pct": round(100 * float(e[i, j]) / person_px, 2),
+                "swapped": bool(scores.swapped[i]),
+            }
+        )
     scored = np.isfinite(frame_mean)
     return {
         "person_px": round(person_px, 1),
@@ -234,7 +242,9 @@ def summarize(
         "target_pct": target_pct,
         "frames_within_target_pct": round(
             100 * float((frame_mean[scored] <= target_pct * person_px / 100).mean()), 1
-        ) if scored.any() else None,
+        )
+        if scored.any()
+        else None,
         "worst_frames": worst_frames,
     }
 
@@ -281,8 +291,14 @@ def parse_frames(text: str | None) -> tuple[int, int] | None:
 
 
 def compare(
-    ref: dict, analysis: dict, cam: Camera, *, min_visibility: float,
-    person_px: float | None, frame_range: tuple[int, int] | None, worst: int,
+    ref: dict,
+    analysis: dict,
+    cam: Camera,
+    *,
+    min_visibility: float,
+    person_px: float | None,
+    frame_range: tuple[int, int] | None,
+    worst: int,
     target_pct: float = 8.0,
 ) -> dict:
     """The whole comparison; the report document."""
@@ -331,30 +347,46 @@ def compare(
 def print_report(r: dict) -> None:
     """The human-readable table."""
     c = r["coverage"]
-    print(f"frames {c['range'][0]}-{c['range'][1]}: reference {c['reference']}, tracked "
-          f"{c['tracked']}, both {c['both']} ({c['tracked_of_reference_pct']} % of reference)")
-    print(f"person height {r['person_px']} px ({r['person_px_source']}); frames swapped "
-          f"{r['frames_swapped']}/{r['frames_scored']}; hips-to-ankles span tracked/reference "
-          f"{r['leg_span_ratio']}")
-    print(f"{'joint':10s} {'n':>5s} {'median %':>9s} {'median px':>10s} {'p90 %':>7s} "
-          f"{'bias du,dv px':>14s}")
-    rows = [*r["per_joint"].items(), *r["per_kind"].items(),
-            ("ALL", r["overall"]), ("frame-mean", r["overall_frame_mean"]),
-            ("as-label", r["as_labelled"])]
+    print(
+        f"frames {c['range'][0]}-{c['range'][1]}: reference {c['reference']}, tracked "
+        f"{c['tracked']}, both {c['both']} ({c['tracked_of_reference_pct']} % of reference)"
+    )
+    print(
+        f"person height {r['person_px']} px ({r['person_px_source']}); frames swapped "
+        f"{r['frames_swapped']}/{r['frames_scored']}; hips-to-ankles span tracked/reference "
+        f"{r['leg_span_ratio']}"
+    )
+    print(
+        f"{'joint':10s} {'n':>5s} {'median %':>9s} {'median px':>10s} {'p90 %':>7s} "
+        f"{'bias du,dv px':>14s}"
+    )
+    rows = [
+        *r["per_joint"].items(),
+        *r["per_kind"].items(),
+        ("ALL", r["overall"]),
+        ("frame-mean", r["overall_frame_mean"]),
+        ("as-label", r["as_labelled"]),
+    ]
     for name, s in rows:
         if s["n"]:
             b = s.get("bias_px")
             bias_txt = f"{b[0]:6.1f},{b[1]:6.1f}" if b and b[0] is not None else ""
-            print(f"{name:10s} {s['n']:5d} {s['median_pct']:9.2f} {s['median_px']:10.1f} "
-                  f"{s['p90_pct']:7.2f} {bias_txt:>14s}")
+            print(
+                f"{name:10s} {s['n']:5d} {s['median_pct']:9.2f} {s['median_px']:10.1f} "
+                f"{s['p90_pct']:7.2f} {bias_txt:>14s}"
+            )
         else:
             print(f"{name:10s} {0:5d} {'-':>9s}")
-    print(f"frames whose mean error is within {r['target_pct']:g} %: "
-          f"{r['frames_within_target_pct']} %")
+    print(
+        f"frames whose mean error is within {r['target_pct']:g} %: "
+        f"{r['frames_within_target_pct']} %"
+    )
     print("worst frames:")
     for w in r["worst_frames"]:
-        print(f"  {w['frame']:5d} mean {w['mean_pct']:6.2f} %  worst {w['worst_joint']} "
-              f"{w['worst_joint_pct']:6.2f} %{'  (swapped)' if w['swapped'] else ''}")
+        print(
+            f"  {w['frame']:5d} mean {w['mean_pct']:6.2f} %  worst {w['worst_joint']} "
+            f"{w['worst_joint_pct']:6.2f} %{'  (swapped)' if w['swapped'] else ''}"
+        )
 
 
 def main(argv: list[str]) -> int:
@@ -367,8 +399,12 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--min-visibility", type=float, default=0.5)
     ap.add_argument("--person-px", type=float, help="the person's pixel height (overrides)")
     ap.add_argument("--worst", type=int, default=8)
-    ap.add_argument("--target-pct", type=float, default=8.0,
-                    help="also report the share of frames within this %% (default 8, issue 16)")
+    ap.add_argument(
+        "--target-pct",
+        type=float,
+        default=8.0,
+        help="also report the share of frames within this %% (default 8, issue 16)",
+    )
     ap.add_argument("--json", type=Path, help="also write the report here")
     args = ap.parse_args(argv)
     docs = []
@@ -384,8 +420,14 @@ def main(argv: list[str]) -> int:
         raise SystemExit(str(exc)) from None
     cam = tracked_camera(cams, analysis, args.camera)
     report = compare(
-        ref, analysis, cam, min_visibility=args.min_visibility, person_px=args.person_px,
-        frame_range=parse_frames(args.frames), worst=args.worst, target_pct=args.target_pct,
+        ref,
+        analysis,
+        cam,
+        min_visibility=args.min_visibility,
+        person_px=args.person_px,
+        frame_range=parse_frames(args.frames),
+        worst=args.worst,
+        target_pct=args.target_pct,
     )
     print_report(report)
     line = json.dumps(report)

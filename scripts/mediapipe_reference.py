@@ -56,12 +56,18 @@ REPO = Path(__file__).resolve().parents[1]
 # MediaPipe Pose landmark indices (mp.solutions.pose.PoseLandmark) kept in the reference
 LANDMARKS: dict[str, int] = {
     "nose": 0,
-    "l_shoulder": 11, "r_shoulder": 12,
-    "l_hip": 23, "r_hip": 24,
-    "l_knee": 25, "r_knee": 26,
-    "l_ankle": 27, "r_ankle": 28,
-    "l_heel": 29, "r_heel": 30,
-    "l_foot_index": 31, "r_foot_index": 32,
+    "l_shoulder": 11,
+    "r_shoulder": 12,
+    "l_hip": 23,
+    "r_hip": 24,
+    "l_knee": 25,
+    "r_knee": 26,
+    "l_ankle": 27,
+    "r_ankle": 28,
+    "l_heel": 29,
+    "r_heel": 30,
+    "l_foot_index": 31,
+    "r_foot_index": 32,
 }
 
 
@@ -164,8 +170,12 @@ def main(argv: list[str]) -> int:
     ap.add_argument("video", type=Path)
     ap.add_argument("--out", type=Path, required=True, help="JSON to write, outside the repo")
     ap.add_argument("--roi", help="X0,Y0,X1,Y1: run the model on this crop only")
-    ap.add_argument("--min-detection", type=float, default=0.5,
-                    help="MediaPipe's min_detection_confidence (default 0.5)")
+    ap.add_argument(
+        "--min-detection",
+        type=float,
+        default=0.5,
+        help="MediaPipe's min_detection_confidence (default 0.5)",
+    )
     args = ap.parse_args(argv)
     if not args.video.is_file():
         raise SystemExit(f"video {args.video}: no such file")

@@ -30,8 +30,9 @@ def cr():
 def _side_camera() -> Camera:
     # 1.1 m up, 4 m from the line x, looking along +y (as the sarwesh hand calibration)
     K = np.array([[1500.0, 0, 960], [0, 1500, 540], [0, 0, 1]])
-    return Camera("side", (1920, 1080), K, np.zeros(4), np.array([np.pi / 2, 0, 0]),
-                  np.array([0.0, 1.1, 4.0]))
+    return Camera(
+        "side", (1920, 1080), K, np.zeros(4), np.array([np.pi / 2, 0, 0]), np.array([0.0, 1.1, 4.0])
+    )
 
 
 def test_swapped_frames_scored_with_the_legs_exchanged(cr):
@@ -74,8 +75,7 @@ def test_summary_percentages_and_worst_frames(cr):
     T = 5
     err = np.full((T, 6), 10.0)
     err[3] = [10, 10, 10, 10, 10, 70]  # frame 3: one ankle 70 px off
-    s = cr.Scores(errors=err, swapped=np.zeros(T, bool), as_labelled=err,
-                  delta=np.zeros((T, 6, 2)))
+    s = cr.Scores(errors=err, swapped=np.zeros(T, bool), as_labelled=err, delta=np.zeros((T, 6, 2)))
     r = cr.summarize(s, np.arange(100, 100 + T), person_px=500.0, worst=2, target_pct=3.0)
     assert r["overall"]["median_pct"] == 2.0 and r["overall"]["n"] == 30
     assert r["per_joint"]["r_ankle"]["p90_pct"] == pytest.approx(100 * 46 / 500, abs=0.01)
@@ -90,35 +90,61 @@ def test_compare_projects_the_tracked_joints_through_the_levelled_camera(cr):
     rows = -6.0  # analyze shifted the camera's rows by this before tracking
     lev_cam = cam.shifted_rows(rows)
     names = cr.JOINTS
-    world = {"l_hip": [0.0, 0.1, 0.9], "r_hip": [0.0, -0.1, 0.9], "l_knee": [0.05, 0.1, 0.5],
-             "r_knee": [-0.05, -0.1, 0.5], "l_ankle": [0.1, 0.1, 0.1],
-             "r_ankle": [-0.1, -0.1, 0.1]}
+    world = {
+        "l_hip": [0.0, 0.1, 0.9],
+        "r_hip": [0.0, -0.1, 0.9],
+        "l_knee": [0.05, 0.1, 0.5],
+        "r_knee": [-0.05, -0.1, 0.5],
+        "l_ankle": [0.1, 0.1, 0.1],
+        "r_ankle": [-0.1, -0.1, 0.1],
+    }
     frames, ref_frames = [], []
     for i in range(20):
         pts = {n: [p[0] + 0.03 * i, p[1], p[2]] for n, p in world.items()}
         frames.append({"index": i, "points": pts})
         uv = {n: lev_cam.project(np.array(pts[n])) for n in names}
         labels = [cr.JOINTS[j] for j in cr.SWAP] if i % 2 else list(names)  # flips every other
-        ref_pts = {lab: [uv[n][0] + 6.0, uv[n][1] + 8.0, 0.9]
-                   for lab, n in zip(labels, names, strict=True)}
-        ref_pts |= {"nose": [uv["l_hip"][0], 100.0, 0.9], "l_heel": [0.0, 600.0, 0.9],
-                    "r_heel": [0.0, 590.0, 0.9]}
+        ref_pts = {
+            lab: [uv[n][0] + 6.0, uv[n][1] + 8.0, 0.9] for lab, n in zip(labels, names, strict=True)
+        }
+        ref_pts |= {
+            "nose": [uv["l_hip"][0], 100.0, 0.9],
+            "l_heel": [0.0, 600.0, 0.9],
+            "r_heel": [0.0, 590.0, 0.9],
+        }
         if i != 7:  # the reference misses frame 7
             ref_frames.append({"index": i, "points": ref_pts})
-    analysis = {"frames_read": 25, "frames": frames,
-                "floor_level": {"offset_rows": rows, "tilt_deg": 0.2, "applied": True}}
+    analysis = {
+        "frames_read": 25,
+        "frames": frames,
+        "floor_level": {"offset_rows": rows, "tilt_deg": 0.2, "applied": True},
+    }
     ref = {"size": [1920, 1080], "frames_read": 25, "frames": ref_frames}
-    r = cr.compare(ref, analysis, cr.tracked_camera([cam], analysis, 0), min_visibility=0.5,
-                   person_px=None, frame_range=None, worst=3)
+    r = cr.compare(
+        ref,
+        analysis,
+        cr.tracked_camera([cam], analysis, 0),
+        min_visibility=0.5,
+        person_px=None,
+        frame_range=None,
+        worst=3,
+    )
     assert r["person_px"] == 500.0
     assert r["overall"]["median_px"] == 10.0 and r["overall"]["median_pct"] == 2.0
     assert r["per_kind"]["knee"]["bias_px"] == [-6.0, -8.0]
     assert r["frames_swapped"] == 9  # the odd frames but 7, which the reference misses
-    assert r["coverage"] == {"frames": 25, "reference": 19, "tracked": 20, "both": 19,
-                             "tracked_of_reference_pct": 100.0, "range": [0, 24]}
+    assert r["coverage"] == {
+        "frames": 25,
+        "reference": 19,
+        "tracked": 20,
+        "both": 19,
+        "tracked_of_reference_pct": 100.0,
+        "range": [0, 24],
+    }
     # the camera as calibrated, without the levelling's shift, is 6 rows off besides
-    r0 = cr.compare(ref, analysis, cam, min_visibility=0.5, person_px=None,
-                    frame_range=(0, 9), worst=3)
+    r0 = cr.compare(
+        ref, analysis, cam, min_visibility=0.5, person_px=None, frame_range=(0, 9), worst=3
+    )
     assert r0["overall"]["median_px"] == pytest.approx(np.hypot(6.0, 2.0), abs=0.05)
     assert r0["coverage"]["both"] == 9
 
@@ -126,8 +152,15 @@ def test_compare_projects_the_tracked_joints_through_the_levelled_camera(cr):
 def test_size_mismatch_refused_with_the_fix(cr):
     cam = _side_camera()
     with pytest.raises(SystemExit, match="1280x720 video but camera cam_1 is 1920x1080"):
-        cr.compare({"size": [1280, 720], "frames": []}, {"frames": []}, cam,
-                   min_visibility=0.5, person_px=None, frame_range=None, worst=3)
+        cr.compare(
+            {"size": [1280, 720], "frames": []},
+            {"frames": []},
+            cam,
+            min_visibility=0.5,
+            person_px=None,
+            frame_range=None,
+            worst=3,
+        )
 
 
 def test_leg_span_ratio_ignores_labels(cr):
