@@ -108,8 +108,9 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     With several cameras the others fix the depth again as soon as they see, so a
     frame one camera sees alone takes its cue as it is.
 
-    A smoothed cue lags a walker whose depth changes (0.15-0.19 m behind one crossing
-    a corner camera's view at 45 degrees). With ``depth_along_heading`` the sideways
+    A smoothed cue lags a walker whose depth changes (0.069-0.095 m behind one that only
+    one of two corner cameras sees, at 45 degrees; `pytest tests/tracker/test_stages.py -k
+    obliquely` with the option off). With ``depth_along_heading`` the sideways
     move is also carried along the heading into depth (a person walks where they
     face), but only where the cue's own trend over its last ``DEPTH_TREND_FRAMES``
     frames confirms that much motion in depth: a heading 37 degrees off the walk
