@@ -65,7 +65,6 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from gaitwatch.tracker.camera import Camera
 
@@ -558,6 +557,10 @@ def _fit(prob: _Problem, x0: Array, free: NDArray[np.bool_], f_scale: float) -> 
         x = x0.copy()
         x[free] = y
         return prob.residuals(x)
+
+    # imported here: scipy.optimize is 37 MB of the daemon's resident memory, and a daemon
+    # whose cameras are calibrated never fits (`scripts/memory_soak.py`)
+    from scipy.optimize import least_squares
 
     sol = least_squares(
         fun, x0[free], bounds=(_LO[free], _HI[free]), loss="soft_l1", f_scale=f_scale,
