@@ -47,7 +47,11 @@ def test_bench_measures_the_shipped_defaults_and_the_paper(
         other = sec["other_parts"]
         assert sum(other.values()) == pytest.approx(sec["other"], abs=2e-3)
         assert other["background_decode"] > 0 and other["background_estimate"] > 0
-        assert min(other.values()) >= -2e-3 and other["rest"] < 0.5 * sec["other"] + 0.05
+        # the clocked parts; "result", "background_rest" and "rest" are differences of two
+        # clocks (the gait is timed again on its own), which a busy machine can make a few
+        # milliseconds negative (-2.3 ms in a CI run)
+        clocked = ("open", "background_decode", "background_estimate", "background_probe")
+        assert min(other[k] for k in clocked) >= 0 and other["rest"] < 0.5 * sec["other"] + 0.05
         # the kernels were loaded before the timed run, as a daemon worker loads them
         assert out["warm_up_s"] > 0
         assert len(out["runs_cpu_s"]) == 1 and out["runs_cpu_s"][0] > 0
