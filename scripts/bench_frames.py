@@ -20,7 +20,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gaitwatch.daemon.bench import DEFAULT_SECONDS, make_scene  # noqa: E402
-from gaitwatch.daemon.offline import analyze_videos, load_calibration_file  # noqa: E402
+from gaitwatch.daemon.offline import (  # noqa: E402
+    analyze_videos,
+    load_calibration_file,
+    result_trajectories,
+)
 from gaitwatch.daemon.scene_files import read_ground_truth  # noqa: E402
 from gaitwatch.synth.accuracy import lower_body_error  # noqa: E402
 from gaitwatch.tracker import TrackerConfig  # noqa: E402
@@ -45,11 +49,10 @@ def main() -> int:
         )  # fmt: skip
     true_pts = truth["points"]
     n = next(iter(true_pts.values())).shape[0]
+    tracked_pts, idx = result_trajectories(result)
     est = {k: np.full((n, 3), np.nan) for k in true_pts}
-    for f in result["frames"]:
-        if f["index"] < n:
-            for k, v in f["points"].items():
-                est[k][f["index"]] = v
+    for k, v in tracked_pts.items():
+        est[k][idx] = v
     err = lower_body_error(est, true_pts, allow_swap=len(cams) == 1)
     seen = np.zeros((n, len(cams)), bool)  # the true sacrum inside each camera's image
     for j, cam in enumerate(cams):
