@@ -17,6 +17,7 @@ Examples::
     .venv/bin/python scripts/evaluate.py --trials normative --setups side --seeds 0 1
     .venv/bin/python scripts/evaluate.py --trials all --variants heavy stooped thin far \\
         --seeds 6 7 --markdown docs/tracker-evaluation.md
+    .venv/bin/python scripts/evaluate.py --from-jsonl after.jsonl --against before.jsonl
 
 Variants (each one what the tracker cannot assume): ``plain`` (the trial's
 body, a 0.5 degree / 10 mm calibration error), ``exact`` (the same with the
@@ -260,6 +261,34 @@ def table(rows: list[dict[str, Any]]) -> str:
     return head + "\n".join(lines) + "\n"
 
 
+def compare(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:
+    """One markdown line per run found in both: the error, depth bias, cadence and speed
+    errors before -> after (the decision log's before/after)."""
+
+    def key(r: dict[str, Any]) -> tuple[str, str, str, int]:
+        return (r["trial"], r["variant"], r["setup"], r["seed"])
+
+    old = {key(r): r for r in before}
+    lines = [
+        "| trial | variant | setup | seed | error (m) | depth bias (m) | cadence err | speed err |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in after:
+        b = old.get(key(r))
+        if b is None:
+            continue
+        err = "error_true_m" if r["setup"] == "two" else "error_swap_m"
+        cells = [
+            (b[err], r[err], 3),
+            (b["depth_bias_m"], r["depth_bias_m"], 3),
+            (b["gait_error"]["cadence_spm"], r["gait_error"]["cadence_spm"], 1),
+            (b["gait_error"]["speed_mps"], r["gait_error"]["speed_mps"], 3),
+        ]
+        pairs = " | ".join(f"{_fmt(x, d)} -> {_fmt(y, d)}" for x, y, d in cells)
+        lines.append(f"| {r['trial']} | {r['variant']} | {r['setup']} | {r['seed']} | {pairs} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument(
@@ -287,10 +316,20 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         help="tabulate runs stored by --jsonl instead of running any",
     )
+    ap.add_argument(
+        "--against",
+        type=Path,
+        nargs="+",
+        help="with --from-jsonl: compare run by run with these stored runs (before -> after)",
+    )
     args = ap.parse_args(argv)  # fmt: skip
     if args.from_jsonl:
         stored = [json.loads(line) for f in args.from_jsonl for line in f.read_text().splitlines()]
-        print(table(stored))
+        if args.against:
+            base = [json.loads(line) for f in args.against for line in f.read_text().splitlines()]
+            print(compare(base, stored))
+        else:
+            print(table(stored))
         return 0
     trials = [t for t in args.trials if t != "all"]
     if "all" in args.trials:

@@ -65,6 +65,10 @@ class TrackerConfig:
     depth_cue_frames: int = 5  # one camera: the cue's median over this many frames
     depth_step_max_m: float = 0.05  # one camera: the most the cue moves the root a frame ...
     depth_cue_agree_m: float = 0.3  # ... unless its last depth_cue_frames cues agree this well
+    # A frame whose height cue and floor point differ by more than this (a calibration's
+    # error is decimetres) has lost or gained an end: it moves the root only as far as both
+    # agree (`stages.cues_disagree`; None: the cues as they are).
+    depth_cues_disagree_m: float | None = 0.5
     # Silhouette height / body height while walking (the lowest row being the near foot).
     apparent_height: float = 1.0
     # The height cue scaled by how tall the estimate's pose stands (a stooped walker).

@@ -132,18 +132,21 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
         if direction is None or not mask.any():
             continue
         axis = direction[0]
+        floor = float(np.dot(frame.origin - root[:2], axis))
         cues = []
         if "floor" in cfg.depth_cues:
-            cues.append(float(np.dot(frame.origin - root[:2], axis)))
-        if "height" in cfg.depth_cues:
-            d = apparent_height_depth(cam, mask, root, height, near)
-            if d is not None:
-                cues.append(d)
+            cues.append(floor)
+        d = apparent_height_depth(cam, mask, root, height, near)
+        if "height" in cfg.depth_cues and d is not None:
+            cues.append(d)
         if not cues:
             continue
+        cue = float(np.mean(cues))
+        if d is not None and cues_disagree(d, floor, cfg.depth_cues_disagree_m):
+            cue = float(np.clip(0.0, min(d, floor), max(d, floor)))
         here = float(np.dot(root[:2], axis))
         seen = tracker.depth_seen.setdefault(k, deque(maxlen=cfg.depth_cue_frames if lone else 1))
-        seen.append(here + float(np.mean(cues)))
+        seen.append(here + cue)
         trend = tracker.depth_trend.setdefault(k, deque(maxlen=DEPTH_TREND_FRAMES))
         trend.append(seen[-1])
         move = float(np.median(seen)) - here
@@ -159,6 +162,19 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     )
     if along and frame.lateral is not None and len(moves) == 1:
         frame.shift[:2] += _confirmed_along_heading(tracker, frame)
+
+
+def cues_disagree(height_cue: float, floor_cue: float, limit_m: float | None) -> bool:
+    """Whether the apparent height and the floor point under the silhouette disagree by more
+    than a calibration's error explains (``limit_m``; None: never).
+
+    Then one end of the silhouette is missing or added (a shirt the wall's colour, lost feet,
+    raised arms, a shadow) and the frame moves the root only as far as both cues agree: not
+    at all when they point opposite ways. A thin walker's grey shirt vanished against a grey
+    wall for 24 frames and the height cue alone put her 1.8 m too far (seed 8,
+    ``docs/tracker-decisions.md``).
+    """
+    return limit_m is not None and abs(height_cue - floor_cue) > limit_m
 
 
 #: Frames over which the depth cue's trend must confirm a move carried along the heading.

@@ -130,6 +130,41 @@ def test_a_start_metres_off_in_depth_is_corrected_where_the_cue_agrees() -> None
     assert depth_off(TrackerConfig(depth_cue_agree_m=0.0)) > 0.5
 
 
+def test_a_silhouette_that_lost_its_top_leaves_the_depth_where_it_was() -> None:
+    """Side view: from the eighth frame on the silhouette loses its upper third (a grey shirt
+    against a grey wall, seed 8's thin walker), so the apparent height reads the walker far
+    away while the floor point under the feet stays put. Where the two cues disagree by more
+    than ``depth_cues_disagree_m`` the root moves only as far as both agree, and the depth
+    holds; the height cue alone walks the model off (`pytest tests/tracker/test_stages.py -k
+    lost_its_top`)."""
+    from gaitwatch.tracker.body_model import BodyModel
+    from gaitwatch.tracker.likelihood import mask_box
+    from gaitwatch.tracker.render import project_capsules, render_mask
+    from tests.utils.model_walk import model_walk
+
+    model, cam = BodyModel(1.72), side_view()
+    walk = model_walk(model, 30, x0=-1.0)
+    masks = []
+    for k, q in enumerate(walk):
+        mask = render_mask(*project_capsules(cam, *model.capsules(q[None, :])), cam.size)
+        if k >= 8:
+            _, y0, _, y1 = mask_box(mask)
+            mask[: y0 + int(0.35 * (y1 - y0))] = False
+        masks.append(mask)
+
+    def depth_off(config: TrackerConfig) -> float:
+        tracker = SequenceTracker([cam], 1.72, config, np.random.default_rng(0))
+        off = []
+        for m, q in zip(masks, walk, strict=True):
+            est = tracker.step([m])
+            assert est is not None
+            off.append(abs(float(est.dof[1] - q[1])))  # the side view's depth is the world's y
+        return max(off)
+
+    assert depth_off(TrackerConfig()) < 0.2
+    assert depth_off(TrackerConfig(depth_cues_disagree_m=None)) > 0.5
+
+
 def test_a_body_cut_by_the_images_side_is_tracked_but_times_no_step() -> None:
     """`cut_at_side`: every camera that sees the person sees its silhouette reach the left or
     right edge (walking out of view); those frames are NaN in the gait's trajectories."""
