@@ -224,6 +224,41 @@ def calibrate_from_video(
     return [res.camera], WalkerReport(res, counter[0], where, text)
 
 
+#: OpenCV's distortion coefficients in the spec's order (section 2: k1 k2 p1 p2, then k3).
+DISTORTION_NAMES = ("k1", "k2", "p1", "p2", "k3")
+
+
+def parse_distortions(text: str | Sequence[str]) -> tuple[float, ...]:
+    """A known lens distortion as ``--distortions`` takes it: ``K1 [K2 [P1 P2 [K3]]]``,
+    separate words or comma-separated, OpenCV's order as in the calibration TOML's
+    ``distortions`` (the numbers `gaitwatch calibrate intrinsics` writes); padded with zeros
+    to four. ValueError naming what is wrong: a word that is no number, more than five, one
+    not finite, or a k1 of 1 or more in size (no lens bends that far)."""
+    words = [text] if isinstance(text, str) else list(text)
+    parts = [t.strip() for w in words for t in str(w).split(",")]
+    if not parts or len(parts) > len(DISTORTION_NAMES) or any(not t for t in parts):
+        raise ValueError(
+            f"--distortions {' '.join(words)!r}: give 1 to 5 numbers, k1 [k2 [p1 p2 [k3]]] in "
+            "OpenCV's order (the calibration TOML's distortions), e.g. --distortions -0.12 0.03"
+        )
+    values = []
+    for name, t in zip(DISTORTION_NAMES, parts, strict=False):
+        try:
+            v = float(t)
+        except ValueError:
+            raise ValueError(f"--distortions: {name} {t!r} is not a number") from None
+        # k1 sets the bend at the image's edge (-0.5..0.5 on ordinary lenses); k2 and k3 only
+        # shape it and can be large in a wide lens's fit
+        if not np.isfinite(v) or (name == "k1" and abs(v) >= 1.0):
+            raise ValueError(
+                f"--distortions: {name} = {t} is not a lens's distortion (k1 is within -1..1, "
+                "typically -0.5..0.5): copy the distortions of the camera's calibration TOML "
+                "(gaitwatch calibrate intrinsics)"
+            )
+        values.append(v)
+    return tuple(values + [0.0] * (4 - len(values)))
+
+
 def read_background(path: Path) -> NDArray[np.uint8]:
     """A background image file (the empty scene, same camera and resolution)."""
     img = cv2.imread(str(path), cv2.IMREAD_COLOR)

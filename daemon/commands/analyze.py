@@ -34,6 +34,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--focal", type=float, metavar="PX", help="without --calib: the focal length")
     p.add_argument("--hfov", type=float, metavar="DEG", help="without --calib: horizontal FOV")
+    p.add_argument(
+        "--distortions",
+        "--dist",
+        nargs="+",
+        metavar="K",
+        help="without --calib: the lens's known distortion, k1 [k2 [p1 p2 [k3]]] in OpenCV's "
+        "order as in the calibration TOML (from `calibrate intrinsics`), e.g. --distortions "
+        "-0.12 0.03; default none",
+    )
     p.add_argument("--height", type=float, required=True, help="the person's height in metres")
     p.add_argument("--json", type=Path, help="write the result JSON here")
     p.add_argument("--trc", type=Path, help="write the tracked points as an OpenSim .trc here")
@@ -63,6 +72,12 @@ def run(args: argparse.Namespace) -> int:
     bar = None
     try:
         check_height(args.height)
+        if args.calib and args.distortions:
+            # the file's own distortions are what its camera was calibrated with
+            raise AnalyzeError(
+                f"--distortions is for the walker calibration without --calib; {args.calib} "
+                "holds the lens's distortions itself (edit its 'distortions' or drop --calib)"
+            )
         cameras = load_calibration_file(args.calib) if args.calib else calibrate_from_walker(args)
         bar = tqdm(total=0, unit="frame", disable=not sys.stderr.isatty(), desc="levelling")
 
@@ -126,7 +141,13 @@ def calibrate_from_walker(args: argparse.Namespace) -> list[Any]:
         )
     video = args.videos[0]
     try:
-        cameras, report = walker.calibrate_from_video(video, args.height, args.focal, args.hfov)
+        dist = walker.parse_distortions(args.distortions) if args.distortions else None
+    except ValueError as exc:
+        raise AnalyzeError(str(exc)) from None
+    try:
+        cameras, report = walker.calibrate_from_video(
+            video, args.height, args.focal, args.hfov, dist=dist
+        )
     except (walker.WalkerRefused, SourceError, ValueError) as exc:
         raise AnalyzeError(
             f"no --calib, and the walker cannot calibrate the camera: {exc}"

@@ -149,6 +149,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     lens.add_argument("--focal", type=float, metavar="PX", help="known focal length, pixels")
     lens.add_argument("--hfov", type=float, metavar="DEG", help="known horizontal field of view")
     p.add_argument("--background", type=Path, metavar="IMG", help="image of the empty scene")
+    p.add_argument(
+        "--distortions",
+        "--dist",
+        nargs="+",
+        metavar="K",
+        help="the lens's known distortion, k1 [k2 [p1 p2 [k3]]] in OpenCV's order as in the "
+        "calibration TOML (from `calibrate intrinsics`), e.g. --distortions -0.12 0.03; it is "
+        "written into the calibration. Default: none",
+    )
     p.add_argument("--out", required=True, type=Path, help="calibration TOML to write")
     p.add_argument("--name", help="camera name (default: the video's name)")
     p.set_defaults(_step=_run_walker)
@@ -421,10 +430,12 @@ def _print_floor_line(floor: check.FloorLine, n_cameras: int) -> None:
 def _run_walker(args: argparse.Namespace) -> int:
     if not 0.5 <= args.height <= 2.5:
         raise ValueError(f"--height {args.height}: expected the walker's height in metres, 0.5-2.5")
+    dist = walker.parse_distortions(args.distortions) if args.distortions else None
     background = walker.read_background(args.background) if args.background else None
     cameras, report = walker.calibrate_from_video(
-        args.video, args.height, args.focal, args.hfov, background=background, name=args.name
-    )
+        args.video, args.height, args.focal, args.hfov, background=background, name=args.name,
+        dist=dist,
+    )  # fmt: skip
     comments = [
         f"calibrated from a walker of {args.height:.2f} m in {args.video} "
         f"(gaitwatch calibrate walker)",

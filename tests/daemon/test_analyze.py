@@ -338,3 +338,15 @@ def test_a_video_cropped_by_its_encoder_is_read_with_its_calibration(tmp_path: P
     assert kept.size == (320, 240)
     with pytest.raises(AnalyzeError, match="296x240 but calibration table"):
         open_videos([tmp_path / "w296.mp4"], [kept])
+
+
+def test_distortions_are_for_the_walker_calibration_only(normative_side_scene, capsys):
+    """--distortions goes into the walker calibration; a calibration file holds its own, so
+    both together are refused, and a bad one is named before any video is read."""
+    paths, truth = normative_side_scene
+    args = [*map(str, paths.videos), "--height", str(truth["height_m"])]
+    assert main(["analyze", *args, "--calib", str(paths.calibration), "--dist", "-0.1"]) == 2
+    assert "holds the lens's distortions itself" in capsys.readouterr().err
+    assert main(["analyze", *args, "--focal", "500", "--distortions", "-0.1", "0.02", "0",
+                 "0", "0", "0.1"]) == 2  # fmt: skip
+    assert "give 1 to 5 numbers" in capsys.readouterr().err

@@ -136,3 +136,61 @@ def test_wide_frames_are_segmented_by_a_model_that_learnt_the_empty_scene_first(
     assert abs(res.pitch_deg - pose_angles(cam)[0]) < 1.0
     narrow = calibration_extractor(bg[::2, ::2].copy())
     assert narrow.params.work_width == 320 and narrow.frames == 0  # image mode, as before
+
+
+@pytest.fixture(scope="module")
+def barrel_video(tmp_path_factory: pytest.TempPathFactory):
+    """A side-view walk through a barrel lens (k1 -0.3: the image's corners 11 % nearer the
+    centre), tilted 8 degrees down."""
+    rng = np.random.default_rng(4)
+    pos = np.array([0.0, -3.4, CAM_H])
+    cam = look_at(pos, pos + [0.0, 1.0, -np.tan(np.radians(8.0))], size=SIZE, focal_px=FOCAL,
+                  dist=(-0.3, 0.0, 0.0, 0.0))  # fmt: skip
+    walk = simulate_walk(3.0, 15.0, speed_mps=1.2, start_xy=(-1.8, 0.0), rng=rng)
+    scene = render_scene(walk.points, [cam], rng=rng, lead_in_frames=0)
+    path = tmp_path_factory.mktemp("barrel") / "walk.mp4"
+    write_video(path, scene.frames[0], 15.0)
+    return path, cam
+
+
+def test_a_known_distortion_is_used_and_written(barrel_video, tmp_path: Path, capsys) -> None:
+    """--distortions: the lens's k1 from `calibrate intrinsics` goes into the fit and the file.
+    Without it this walk reads the camera 8.7 cm low and 1.9 degrees short; with it 0.3 cm
+    and 0.1 degrees (seed 4)."""
+    path, cam = barrel_video
+    errors = []
+    for extra in ([], ["--dist", "-0.3"]):
+        out = tmp_path / f"calib{len(extra)}.toml"
+        rc = main(["calibrate", "walker", str(path), "--height", "1.72", "--focal", str(FOCAL),
+                   *extra, "--out", str(out)])  # fmt: skip
+        assert rc == 0, capsys.readouterr()
+        (got,) = parse_calibration(tomllib.loads(out.read_text()))
+        assert list(got.dist[:4]) == ([-0.3, 0.0, 0.0, 0.0] if extra else [0.0] * 4)
+        errors.append((abs(got.center[2] - CAM_H), abs(pose_angles(got)[0] - pose_angles(cam)[0])))
+    (h0, t0), (h1, t1) = errors
+    assert h1 < 0.03 and t1 < 1.0, errors
+    assert h1 < h0 / 2 and t1 < t0 / 2, errors
+
+
+@pytest.mark.parametrize(
+    ("text", "said"),
+    [(["-0.3", "x"], "k2 'x' is not a number"), (["1,2,3", "4", "5", "6"], "1 to 5"),
+     (["-1.5"], "k1 = -1.5"), (["nan"], "k1 = nan"), (["0.1,,0"], "1 to 5")],
+)  # fmt: skip
+def test_a_bad_distortion_is_exit_1_naming_it(walk_video, tmp_path: Path, capsys,
+                                              text: list[str], said: str) -> None:  # fmt: skip
+    path, _, _ = walk_video
+    out = tmp_path / "c.toml"
+    rc = main(["calibrate", "walker", str(path), "--height", "1.72", "--focal", str(FOCAL),
+               "--distortions", *text, "--out", str(out)])  # fmt: skip
+    assert rc == 1
+    assert said in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_parse_distortions_pads_to_four() -> None:
+    from gaitwatch.daemon.calibrate.walker import parse_distortions
+
+    assert parse_distortions("-0.12") == (-0.12, 0.0, 0.0, 0.0)
+    assert parse_distortions("-0.12, 0.03,0.001,-0.002,0.01") == (-0.12, 0.03, 0.001, -0.002, 0.01)
+    assert parse_distortions(["-0.12", "0.03"]) == (-0.12, 0.03, 0.0, 0.0)
