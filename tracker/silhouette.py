@@ -124,6 +124,10 @@ class SegmentationParams:
         Gaussian blur (working pixels, odd; 0 or 1: none) applied before the
         difference against a background image, against compression blocks
         and sensor noise.
+    shadow_cap : float
+        Shadow pixels within this fraction of the image's height above a run of
+        foreground as long are kept as the person (a grey head over a grey wall);
+        0 keeps none.
     walker_travel, walker_window : float, int
         A followed blob whose centre travelled at least ``walker_travel`` of
         its height over its last ``walker_window`` frames walks, and is
@@ -152,6 +156,7 @@ class SegmentationParams:
     blur_px: int = 3
     walker_travel: float = 0.25
     walker_window: int = 30
+    shadow_cap: float = 0.1
 
     def __post_init__(self) -> None:
         if self.work_width < 32:
@@ -610,7 +615,10 @@ class SilhouetteExtractor:
         if self._mog is not None:
             raw = self._mog.apply(small, learningRate=0.0 if self.frames > 0 else 1.0)
             # MOG2 marks shadows 127 and foreground 255
-            return np.where(raw == 255, np.uint8(255), np.uint8(0))
+            fg_mog = np.where(raw == 255, np.uint8(255), np.uint8(0))
+            return fg_mog | self._shadow_cap(
+                fg_mog, np.where(raw == 127, np.uint8(255), np.uint8(0))
+            )
         assert self._bg is not None
         img = small.astype(np.float32)
         diff = np.sqrt(((img - self._bg) ** 2).sum(axis=2))
@@ -631,7 +639,41 @@ class SilhouetteExtractor:
             & (chroma.max(axis=2) < self.params.shadow_chroma)
             & (texture > self.params.shadow_texture)
         )
-        return np.where(fg & ~shadow, np.uint8(255), np.uint8(0))
+        kept = np.where(fg & ~shadow, np.uint8(255), np.uint8(0))
+        return kept | self._shadow_cap(kept, np.where(fg & shadow, np.uint8(255), np.uint8(0)))
+
+    def _shadow_cap(self, fg: NDArray[np.uint8], shadow: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        """The "shadow" pixels (255) that cap a body: solid pieces (they survive the opening)
+        lying within ``shadow_cap`` of the image's height above a run of foreground as long.
+
+        A grey head over a lighter grey wall is darker with the wall's hue, which the
+        shadow tests take for a shadow: the harness's heavy walkers lost their heads on
+        half the frames and were read 0.12-0.18 m too far (docs/tracker-decisions.md,
+        round 10). A cast shadow lies on the floor round the feet, with no body below it.
+        """
+        k = round(self.params.shadow_cap * fg.shape[0])
+        if k < 2 or not shadow.any():
+            return np.zeros_like(fg)
+        solid = shadow
+        if self._open is not None:
+            solid = np.asarray(cv2.morphologyEx(shadow, cv2.MORPH_OPEN, self._open), np.uint8)
+        column = np.ones((k, 1), np.uint8)
+        # a body pixel has foreground on each of the k rows from it down; a cap pixel
+        # has a body pixel within the k rows from it down
+        body = cv2.erode(fg, column, anchor=(0, 0), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        reach = cv2.dilate(
+            body, column, anchor=(0, 0), borderType=cv2.BORDER_CONSTANT, borderValue=0
+        )
+        # whole pieces only: a head fits in the band; a grey shirt reaches above it, and
+        # half a torso would make the silhouette's top jump from frame to frame
+        n, labels = cv2.connectedComponents(solid, connectivity=8)
+        if n <= 1:
+            return np.zeros_like(fg)
+        inside = np.bincount(labels[reach > 0], minlength=n)
+        total = np.bincount(labels.ravel(), minlength=n)
+        whole = inside >= 0.9 * total
+        whole[0] = False
+        return np.where(whole[labels], np.uint8(255), np.uint8(0))
 
     def _clean(self, fg: NDArray[np.uint8]) -> NDArray[np.uint8]:
         if self._open is not None:

@@ -126,6 +126,27 @@ def test_shadow_is_dropped() -> None:
         assert mask[260:300, 360:480].mean() < 0.05  # the shadow is not
 
 
+def test_a_grey_head_over_a_grey_wall_is_kept_and_the_floor_shadow_is_not() -> None:
+    """A head of the wall's hue, darker (grey hair over a grey wall) passes both shadow tests;
+    above a body it is the person's (`SegmentationParams.shadow_cap`), while a cast shadow
+    beside the feet, with no body below it, is still dropped."""
+    rng = np.random.default_rng(6)
+    room = _room(rng)
+    for ext in (SilhouetteExtractor(), SilhouetteExtractor(background=room)):
+        for _ in range(40):
+            ext.apply(_noisy(room, rng))
+        frame = _noisy(room, rng)
+        frame[250:300, 330:480] = (frame[250:300, 330:480] * 0.7).astype(np.uint8)
+        _person(frame, 280)
+        head = np.zeros((H, W), np.uint8)
+        cv2.circle(head, (305, 80), 18, 1, -1)
+        grey = head.astype(bool)
+        frame[grey] = (room[grey] * 0.7).astype(np.uint8)  # the wall's colour, darker
+        mask = ext.apply(frame)
+        assert mask[grey].mean() > 0.8  # the head is the person's
+        assert mask[260:300, 360:480].mean() < 0.05  # the floor shadow is not
+
+
 def test_small_blob_is_not_a_person() -> None:
     rng = np.random.default_rng(5)
     room = _room(rng)
