@@ -648,7 +648,7 @@ class SilhouetteExtractor:
 
         A grey head over a lighter grey wall is darker with the wall's hue, which the
         shadow tests take for a shadow: the harness's heavy walkers lost their heads on
-        half the frames and were read 0.12-0.18 m too far (docs/tracker-decisions.md,
+        half the frames and were read up to 0.18 m too far (docs/tracker-decisions.md,
         round 10). A cast shadow lies on the floor round the feet, with no body below it.
         """
         k = round(self.params.shadow_cap * fg.shape[0])
