@@ -220,7 +220,7 @@ def _evaluate(
     print(
         f"{'cam_h':>5} {'tilt':>5} {'roll':>5} {'focal':>6} {'walk':>4} {'f?':>5} {'dH':>5} | "
         f"{'h err cm':>8} {'tilt err':>8} {'roll err':>8} {'f err %':>8} | "
-        f"{'sd h cm':>7} {'sd tilt':>7} {'sd f %':>6} {'n':>3} {'ok':>3}"
+        f"{'sd h cm':>7} {'sd tilt':>7} {'sd f %':>6} {'n':>3} {'lean':>6} {'ok':>3}"
     )
     all_ok = True
     for i, case in enumerate(cases):
@@ -259,6 +259,7 @@ def _evaluate(
             head + f"{eh:+8.1f} {et:+8.2f} {er:+8.2f} {ef:+8.1f} | "
             f"{100 * res.sigma['height_m']:7.1f} {res.sigma['pitch_deg']:7.2f} "
             f"{100 * res.sigma['focal_px'] / res.focal_px:6.1f} {res.frames_used:3d} "
+            f"{res.lean_rad:+6.3f} "
             f"{'yes' if ok else 'NO':>3}  ({took:.1f} s)"
         )
     print(f"targets (height 3 cm, tilt and roll 1 degree, focal 3 %): "

@@ -101,6 +101,19 @@ CENTROID_NEAR_M = 0.015
 MODEL_EDGE_REL = 0.3
 MODEL_TOP_REL = 0.003
 MODEL_RAMP_PX = 1.0
+#: The trunk's forward lean (`_Problem.residuals`, radians) when the focal length is
+#: estimated: along an oblique walk a lean and the focal length move the head alike, so one
+#: walk cannot tell both. Upright (0), the cameras tilted 18-25 degrees read the focal length
+#: +4.6 % long on average (rms 4.9 %, 6 walks of the tuning seeds 0, 10, 20), 0.015: +2.7 %
+#: (rms 3.2 %); held out (seeds 40, 50, 60) rms 4.8 -> 3.2 %, no walk accepted more than 3 %
+#: off (`scripts/ab_walker_calibration.py`; docs/tracker-decisions.md). With
+#: the focal length given the lean is fitted (`WalkerCalibration.lean_rad`): -0.010..0.058 on
+#: 24 walks of the tuning seeds, median 0.013, sd 0.015; median 0.025 on the 9 oblique walks
+#: under cameras tilted 10 degrees or more (`scripts/eval_walker_calibration.py --seeds 0 10 20
+#: --give-focal`, its lean column). `MODEL_LEAN_RAD` is its spread, one walker to the next,
+#: which enters the estimated focal length's sigma.
+WALK_LEAN_RAD = 0.015
+MODEL_LEAN_RAD = 0.015
 
 #: Hip height over standing height, the pivot of a stooped walker's trunk (Winter 2009,
 #: fig. 4.1: the greater trochanter at 0.53 H).
@@ -193,6 +206,9 @@ class WalkerCalibration:
     walk_angle_deg : float
         Angle between the direction of travel and the image plane (0: across
         the view, 90: straight at or away from the camera).
+    lean_rad : float
+        The trunk's forward lean about the hips: fitted with the focal length
+        given, `WALK_LEAN_RAD` when it is estimated.
     """
 
     camera: Camera | None
@@ -206,6 +222,7 @@ class WalkerCalibration:
     frames_used: int = 0
     residual_px: float = float("nan")
     walk_angle_deg: float = float("nan")
+    lean_rad: float = float("nan")
 
 
 # ---------------------------------------------------------------- silhouette ends
@@ -618,7 +635,8 @@ def _solve(
         s = _start(prob, float(f))
         if s is None:
             continue
-        x = np.array([np.log(f), *s, 0.0])
+        # the lean: set when the focal length is estimated; fitted from upright when given
+        x = np.array([np.log(f), *s, WALK_LEAN_RAD if focal is None else 0.0])
         starts.append((float(np.median(np.abs(prob.residuals(x)))), x))
     if not starts:
         raise ValueError("no focal length gives the walker a height: are the masks a person?")
@@ -664,9 +682,11 @@ def _bootstrap(
 
 def _model(prob: _Problem, x: Array, focal: float | None, f_scale: float) -> Array:
     """How far (k, 5) the solution moves when each constant of the walker model is off by its
-    own uncertainty (`MODEL_EDGE_REL`, `MODEL_TOP_REL`, `MODEL_RAMP_PX`), either way: what no
-    resampling of the frames can show, since every frame shares it."""
+    own uncertainty (`MODEL_EDGE_REL`, `MODEL_TOP_REL`, `MODEL_RAMP_PX`; `MODEL_LEAN_RAD` when
+    the lean is set, not fitted), either way: what no resampling of the frames can show, since
+    every frame shares it."""
     ramp = MODEL_RAMP_PX * (prob.head[:, 0] - prob.c[0]) / 100.0
+    free = _free(focal, focal is not None)
     out = []
     for sign in (-1.0, 1.0):
         for sub in (
@@ -674,7 +694,13 @@ def _model(prob: _Problem, x: Array, focal: float | None, f_scale: float) -> Arr
             replace(prob, height_top=prob.height_top * (1.0 + sign * MODEL_TOP_REL)),
             replace(prob, head=prob.head + np.stack([sign * ramp, 0.0 * ramp], axis=1)),
         ):
-            xs, _ = _fit(sub, x, _free(focal, focal is not None), f_scale)
+            xs, _ = _fit(sub, x, free, f_scale)
+            out.append(xs - x)
+        if not free[4]:  # the lean set, not fitted: this walker's may differ by its spread
+            x1 = x.copy()
+            x1[4] += sign * MODEL_LEAN_RAD
+            xs, _ = _fit(prob, x1, free, f_scale)
+            xs[4] = x[4]
             out.append(xs - x)
     return np.array(out)
 
@@ -936,6 +962,7 @@ def calibrate_outlines(
         frames_used=n,
         residual_px=float(np.median(resid)),
         walk_angle_deg=walk_angle,
+        lean_rad=float(x[4]),
     )
     rel = 100 * sigma["focal_px"] / f
     hfov = float(np.degrees(2 * np.arctan(0.5 * w / f)))

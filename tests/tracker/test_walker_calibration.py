@@ -218,3 +218,27 @@ def test_a_stooped_walker_of_stated_standing_height_still_places_the_camera() ->
     assert res.refusal is None and res.camera is not None
     assert abs(res.height_m - 1.3) < 0.06
     assert abs(res.pitch_deg - pose_angles(cam)[0]) < 1.5
+
+
+def test_an_oblique_walk_under_a_steep_camera_tells_the_focal_length_and_the_lean_its_sigma(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # 2.2 m up, 25 degrees down, the walk 30 degrees off the image plane: the focal length is
+    # read -0.5 % off (the upright model read it +1.4 % on these masks, +4.6 % on average on
+    # segmented 640x480 walks, docs/tracker-decisions.md); the walker's own lean, which one
+    # walk cannot tell from the focal length, widens its sigma past the 3 % gate
+    from gaitwatch.tracker import walker_calibration as wc
+
+    masks, cam = walk_masks(cam_h=2.2, tilt_deg=25.0, distance_m=4.0, focal_px=210.0,
+                            heading_deg=30.0, seconds=5.0, seed=1)  # fmt: skip
+    res = calibrate_walker(masks, cam.size, 1.72, bootstrap=8)
+    assert abs(res.focal_px / 210.0 - 1.0) < 0.02
+    rel = res.sigma["focal_px"] / res.focal_px
+    assert 0.02 < rel < 0.05
+    assert (res.camera is None) == (rel > wc.MAX_FOCAL_REL_SIGMA)
+    if res.camera is None:
+        assert "focal length cannot be told" in str(res.refusal)
+    monkeypatch.setattr(wc, "MODEL_LEAN_RAD", 0.0)
+    tight = calibrate_walker(masks, cam.size, 1.72, bootstrap=8)
+    assert tight.focal_px == pytest.approx(res.focal_px)
+    assert tight.sigma["focal_px"] < res.sigma["focal_px"]
