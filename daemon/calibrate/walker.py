@@ -137,7 +137,10 @@ def calibration_extractor(
     """
     bg = np.asarray(background)
     if bg.shape[1] < 2 * WORK_WIDTH:
-        return SilhouetteExtractor(SegmentationParams(work_width=bg.shape[1]), background=bg)
+        # no shadow cap (a head kept through the shadow test): this path was measured without
+        # it, and with it the 320x240 side walk of tests/daemon/calibrate read 6.1 cm high
+        params = SegmentationParams(work_width=bg.shape[1], shadow_cap=0.0)
+        return SilhouetteExtractor(params, background=bg)
     ext = SilhouetteExtractor(SegmentationParams(work_width=WORK_WIDTH))
     for frame in [bg, *empty_views(samples, bg)]:
         ext.apply(frame)
