@@ -61,6 +61,9 @@ class TrackerConfig:
     # depth_cue: one view hardly shows depth; pull the root this fraction of the
     # way per frame toward the depth the silhouette's cues give.
     depth_gain: float = 0.3
+    # ... and all the way where one of several cameras sees the person alone: the others
+    # fix the depth again when they see, and a pulled cue lags a walker going along its ray.
+    depth_gain_several: float = 1.0
     depth_cues: tuple[str, ...] = ("height",)  # floor, height
     depth_cue_frames: int = 5  # one camera: the cue's median over this many frames
     depth_step_max_m: float = 0.05  # one camera: the most the cue moves the root a frame ...

@@ -106,11 +106,13 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
     where they say: Sports2D's walker, placed 2.4 m too far when she entered half
     seen, was walked back at 5 cm a frame over 40 frames and her walk read as turns.
     With several cameras the others fix the depth again as soon as they see, so a
-    frame one camera sees alone takes its cue as it is.
+    frame one camera sees alone takes its cue as it is, and whole (``depth_gain_several``):
+    pulled 0.3 of the way a frame, the root lagged 0.069-0.095 m behind a walker only one of
+    two corner cameras sees, at 45 degrees, and 0.039-0.040 m taken whole (`pytest
+    tests/tracker/test_stages.py -k obliquely`); the harness's two views' speed errors went
+    from 0.057 to 0.027 m/s on seeds 8 and 9 (docs/tracker-decisions.md, round 10).
 
-    A smoothed cue lags a walker whose depth changes (0.069-0.095 m behind one that only
-    one of two corner cameras sees, at 45 degrees; `pytest tests/tracker/test_stages.py -k
-    obliquely` with the option off). With ``depth_along_heading`` the sideways
+    A smoothed cue lags a walker whose depth changes. With ``depth_along_heading`` the sideways
     move is also carried along the heading into depth (a person walks where they
     face), but only where the cue's own trend over its last ``DEPTH_TREND_FRAMES``
     frames confirms that much motion in depth: a heading 37 degrees off the walk
@@ -152,7 +154,8 @@ def depth_cue(tracker: SequenceTracker, frame: FrameState) -> None:
         move = float(np.median(seen)) - here
         moves.append(move * axis)
     if moves:
-        step = cfg.depth_gain * np.mean(moves, axis=0)
+        gain = cfg.depth_gain if lone else cfg.depth_gain_several
+        step = gain * np.mean(moves, axis=0)
         length = float(np.hypot(step[0], step[1]))
         if lone and length > cfg.depth_step_max_m and not _cue_agrees(tracker, cfg):
             step *= cfg.depth_step_max_m / length

@@ -204,10 +204,11 @@ def test_a_sideways_move_is_carried_along_the_heading_into_depth() -> None:
 
 def test_a_walker_one_of_two_cameras_sees_alone_is_kept_up_with_obliquely() -> None:
     """At the far end of a room only one of two corner cameras sees the walker, at 45
-    degrees: its sideways view shows only part of each step, and the depth cue alone lagged
-    behind the walker (root 0.069-0.095 m off after the first 10 frames, seeds 0-2, with
-    ``depth_along_heading="off"``); carried along the heading, 0.056-0.068 m
-    (`pytest tests/tracker/test_stages.py -k obliquely`, the rng's seed set to 0, 1, 2)."""
+    degrees: its sideways view shows only part of each step, and the depth cue pulled at
+    the lone camera's 0.3 a frame lagged behind the walker (root 0.069-0.095 m off after the
+    first 10 frames, seeds 0-2); carried along the heading, 0.056-0.068 m; taken whole
+    (``depth_gain_several = 1.0``, shipped), 0.039-0.040 m (`pytest
+    tests/tracker/test_stages.py -k obliquely`, the rng's seed set to 0, 1, 2)."""
     from gaitwatch.synth.scene_setups import two_views
     from gaitwatch.tracker.body_model import BodyModel
     from gaitwatch.tracker.render import project_capsules, render_mask
@@ -231,4 +232,4 @@ def test_a_walker_one_of_two_cameras_sees_alone_is_kept_up_with_obliquely() -> N
                 errors.append(float(np.hypot(*(est.dof[:2] - walk[i, :2]))))
         return float(np.mean(errors))
 
-    assert root_error(TrackerConfig(depth_along_heading="several")) < 0.065
+    assert root_error(TrackerConfig()) < 0.05
