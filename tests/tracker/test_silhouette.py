@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
@@ -111,16 +112,23 @@ def test_stationary_false_blob_is_learnt_away_eventually() -> None:
     assert not mask.any()
 
 
-def test_shadow_is_dropped() -> None:
-    rng = np.random.default_rng(4)
+def _shadowed_person(seed: int) -> Iterator[tuple[SilhouetteExtractor, np.ndarray, np.ndarray]]:
+    """Each segmentation mode (MOG2, background image) after 40 frames of an empty room, its
+    room and a frame of a person with a cast shadow on the floor beside them (the floor's
+    colours at 70 % brightness)."""
+    rng = np.random.default_rng(seed)
     room = _room(rng)
     for ext in (SilhouetteExtractor(), SilhouetteExtractor(background=room)):
         for _ in range(40):
             ext.apply(_noisy(room, rng))
         frame = _noisy(room, rng)
-        # a cast shadow on the floor beside the person: same colours, 70 % brightness
         frame[250:300, 330:480] = (frame[250:300, 330:480] * 0.7).astype(np.uint8)
         _person(frame, 280)
+        yield ext, room, frame
+
+
+def test_shadow_is_dropped() -> None:
+    for ext, _, frame in _shadowed_person(4):
         mask = ext.apply(frame)
         assert mask[150, 305]  # on the person
         assert mask[260:300, 360:480].mean() < 0.05  # the shadow is not
@@ -130,14 +138,7 @@ def test_a_grey_head_over_a_grey_wall_is_kept_and_the_floor_shadow_is_not() -> N
     """A head of the wall's hue, darker (grey hair over a grey wall) passes both shadow tests;
     above a body it is the person's (`SegmentationParams.shadow_cap`), while a cast shadow
     beside the feet, with no body below it, is still dropped."""
-    rng = np.random.default_rng(6)
-    room = _room(rng)
-    for ext in (SilhouetteExtractor(), SilhouetteExtractor(background=room)):
-        for _ in range(40):
-            ext.apply(_noisy(room, rng))
-        frame = _noisy(room, rng)
-        frame[250:300, 330:480] = (frame[250:300, 330:480] * 0.7).astype(np.uint8)
-        _person(frame, 280)
+    for ext, room, frame in _shadowed_person(6):
         head = np.zeros((H, W), np.uint8)
         cv2.circle(head, (305, 80), 18, 1, -1)
         grey = head.astype(bool)
