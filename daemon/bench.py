@@ -111,9 +111,18 @@ def bench_config(
     M: int | None = None,
     interval_deg: float | None = None,
     target_px: float | None = None,
+    fields: dict[str, Any] | None = None,
 ) -> TrackerConfig:
-    """The shipped defaults (or the paper's configuration), with any value given overridden."""
+    """The shipped defaults (or the paper's configuration), with any value given overridden.
+
+    ``fields``: `TrackerConfig` fields to change, as `scripts/evaluate.py --config`
+    takes them (``{"refine_M": 0}``; the IPF's own as a dict, ``{"ipf": {"M": 40}}``),
+    applied before ``M``, ``interval_deg`` and ``target_px``, so a trade-off is timed
+    by the same configuration the harness scores.
+    """
     cfg = paper_config() if paper else TrackerConfig()
+    if fields:
+        cfg = _with_fields(cfg, fields)
     ipf = cfg.ipf
     if M is not None:
         ipf = replace(ipf, M=M)
@@ -121,6 +130,32 @@ def bench_config(
         ipf = replace(ipf, interval_deg=interval_deg)
     cfg = replace(cfg, ipf=ipf)
     return cfg if target_px is None else replace(cfg, target_px=target_px)
+
+
+def _with_fields(cfg: TrackerConfig, fields: dict[str, Any]) -> TrackerConfig:
+    """``cfg`` with ``fields`` changed; an unknown name is refused with the names there are."""
+    if not isinstance(fields, dict):
+        raise ValueError(f"config {fields!r}: give a JSON object of TrackerConfig fields")
+    changes = dict(fields)
+    for name, known in (("tracker", _field_names(cfg)), ("ipf", _field_names(cfg.ipf))):
+        given = changes if name == "tracker" else changes.get("ipf", {})
+        if name == "ipf" and not isinstance(given, dict):
+            raise ValueError(f'config "ipf": {given!r}: give the IPF\'s fields as an object')
+        unknown = sorted(set(given) - known)
+        if unknown:
+            raise ValueError(
+                f"config: no {name} field {', '.join(unknown)}; "
+                f"the {name} fields are {', '.join(sorted(known))}"
+            )
+    if "ipf" in changes:
+        changes["ipf"] = replace(cfg.ipf, **changes["ipf"])
+    return replace(cfg, **changes)
+
+
+def _field_names(obj: Any) -> set[str]:
+    from dataclasses import fields as dataclass_fields
+
+    return {f.name for f in dataclass_fields(obj)}
 
 
 def run_bench(
@@ -136,10 +171,13 @@ def run_bench(
     seed: int = 0,
     repeat: int = 1,
     tracker_config: TrackerConfig | None = None,
+    config: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One benchmark; returns the JSON object of the spec's section 7 (and more).
 
-    ``tracker_config`` replaces the shipped/paper choice and the overrides.
+    ``tracker_config`` replaces the shipped/paper choice and the overrides;
+    ``config``: `TrackerConfig` fields changed on that choice (`bench_config`'s
+    ``fields``), reported as ``config_fields``.
     """
     if repeat < 1:
         raise ValueError(f"repeat={repeat}: need at least one run")
@@ -148,7 +186,7 @@ def run_bench(
         numba.set_num_threads(threads)
     try:
         return _run(trial, setup, paper, threads, seconds, seed, repeat, tracker_config, M,
-                    interval_deg, target_px)  # fmt: skip
+                    interval_deg, target_px, config)  # fmt: skip
     finally:
         numba.set_num_threads(saved_threads)
 
@@ -165,11 +203,12 @@ def _run(
     M: int | None,
     interval_deg: float | None,
     target_px: float | None,
+    fields: dict[str, Any] | None,
 ) -> dict[str, Any]:
     from gaitwatch.daemon.scene_files import read_ground_truth
 
     cfg = tracker_config or bench_config(
-        paper=paper, M=M, interval_deg=interval_deg, target_px=target_px
+        paper=paper, M=M, interval_deg=interval_deg, target_px=target_px, fields=fields
     )
     runs: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory(prefix="gaitwatch-bench-") as tmp:
@@ -211,6 +250,8 @@ def _run(
     parts = [_other_parts(r) for r in runs]  # each run's, then the median of each part
     return {
         "config": "paper" if (paper and tracker_config is None) else "shipped",
+        # the fields --config changed on that configuration (empty: none)
+        "config_fields": dict(fields or {}) if tracker_config is None else {},
         "particles": cfg.ipf.N,
         "M": cfg.ipf.M,
         "I": cfg.ipf.I,

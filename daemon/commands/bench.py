@@ -28,6 +28,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--working-px", type=float, help="person height at working resolution (default 96)"
     )
+    p.add_argument(
+        "--config",
+        type=_config_json,
+        default=None,
+        metavar="JSON",
+        help="developer option: TrackerConfig fields to change, as scripts/evaluate.py --config "
+        'takes them, e.g. \'{"refine_M": 0}\' or \'{"ipf": {"M": 40}}\'',
+    )
     p.add_argument("--threads", type=int, help="numba threads (default: all cores)")
     p.add_argument(
         "--seconds", type=float, default=10.0, help="length of the walk in seconds (default 10)"
@@ -43,8 +51,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _config_json(text: str) -> dict[str, object]:
+    """--config's JSON object; anything else is refused with what to give."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not JSON ({exc.msg}); give an object, e.g. '{{\"refine_M\": 0}}'"
+        ) from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: give a JSON object of TrackerConfig fields, e.g. '{{\"refine_M\": 0}}'"
+        )
+    return value
+
+
 def run(args: argparse.Namespace) -> int:
-    from gaitwatch.daemon.bench import SWEEP, run_bench
+    from gaitwatch.daemon.bench import SWEEP, bench_config, run_bench
 
     if args.repeat < 1:
         raise SystemExit(f"--repeat {args.repeat}: give a number of runs >= 1")
@@ -61,7 +84,12 @@ def run(args: argparse.Namespace) -> int:
         "seconds": args.seconds,
         "seed": args.seed,
         "repeat": args.repeat,
+        "config": args.config,
     }
+    try:  # an unknown field is named before a scene is rendered
+        bench_config(paper=args.paper, fields=args.config)
+    except (TypeError, ValueError) as exc:
+        raise SystemExit(f"--config: {exc}") from None
     if args.sweep:
         for change in SWEEP:
             print(json.dumps({"sweep": change, **run_bench(**{**base, **change})}), flush=True)

@@ -70,3 +70,42 @@ def test_bench_measures_the_shipped_defaults_and_the_paper(
     assert paper["seconds"]["hindsight"] == 0
     additions = {"refine", "leg_search", "legs_swap", "ankle_search"}
     assert not additions & set(paper["seconds"]["stages"])
+
+
+def test_bench_config_changes_the_fields_it_is_given_and_names_an_unknown_one() -> None:
+    from gaitwatch.daemon.bench import bench_config, paper_config
+    from gaitwatch.tracker import TrackerConfig
+
+    shipped = TrackerConfig()
+    cfg = bench_config(fields={"refine_M": 0, "target_px": 64.0, "ipf": {"M": 40}})
+    assert cfg.refine_M == 0 and cfg.target_px == 64.0 and cfg.ipf.M == 40
+    # the IPF's other fields stay the shipped ones (20 degrees, the knees' wider grid)
+    assert cfg.ipf.interval_deg == shipped.ipf.interval_deg == 20.0
+    assert cfg.ipf.interval_scale == shipped.ipf.interval_scale
+    assert cfg.retrack_frames == shipped.retrack_frames and cfg.stages == shipped.stages
+    # on the paper's configuration, and the named options still win over the fields
+    paper = bench_config(paper=True, target_px=80.0, fields={"target_px": 64.0})
+    assert paper.target_px == 80.0 and paper.stages == paper_config().stages
+    assert bench_config(fields={}) == shipped
+    with pytest.raises(ValueError, match="no tracker field refine_m; the tracker fields are"):
+        bench_config(fields={"refine_m": 0})
+    with pytest.raises(ValueError, match="no ipf field m;"):
+        bench_config(fields={"ipf": {"m": 40}})
+    with pytest.raises(ValueError, match="give the IPF's fields as an object"):
+        bench_config(fields={"ipf": 40})
+
+
+@pytest.mark.parametrize(
+    ("given", "says"),
+    [
+        ("{refine_M: 0}", "is not JSON"),
+        ("[0]", "give a JSON object of TrackerConfig fields"),
+        ('{"refine_m": 0}', "--config: config: no tracker field refine_m"),
+    ],
+)
+def test_bench_refuses_a_config_it_cannot_use_before_rendering_a_scene(
+    capsys: pytest.CaptureFixture[str], given: str, says: str
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "--config", given])
+    assert says in f"{exc.value.code}{capsys.readouterr().err}"
