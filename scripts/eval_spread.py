@@ -5,7 +5,8 @@ Not part of the package; a measurement for issue 20. Reads `scripts/evaluate.py
 --jsonl` files and prints, for each RUNS file against BASE (the same trials,
 variants, set-ups and seeds): the cells in common, both means of the lower-body
 error (swap-tolerant), the mean change, the worst cell, how many cells moved by
-more than ``--cell-mm`` either way and the mean absolute change. Run a control
+more than ``--cell-mm`` either way, the mean absolute change and the
+standard error of the mean change. Run a control
 beside a change (a perturbation that should change nothing, e.g. a working
 resolution 1 % off) to see how far cells move by chance::
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +57,11 @@ def spread(
         f"worse_than_{cell_mm:g}_mm": sum(v > cell_mm for v in d.values()),
         f"better_than_{cell_mm:g}_mm": sum(v < -cell_mm for v in d.values()),
         "mean_abs_change_mm": round(sum(abs(v) for v in d.values()) / len(keys), 1),
+        # how well the cells' mean change is known: their standard deviation over root n
+        "sd_change_mm": round(statistics.stdev(d.values()), 1) if len(keys) > 1 else None,
+        "se_mean_change_mm": (
+            round(statistics.stdev(d.values()) / len(keys) ** 0.5, 1) if len(keys) > 1 else None
+        ),
         "identical_cells": sum(abs(v) < 1e-9 for v in d.values()),
     }
 
