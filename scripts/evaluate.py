@@ -64,6 +64,23 @@ from tests.utils.scenes import (  # noqa: E402
     normative_scene,
 )
 
+
+def _same_tree() -> None:
+    """Refuse to run this tree's harness on another tree's tracker: the environment's
+    gaitwatch is an editable install of one checkout, and a script run from a copy (a
+    `git archive`) with that environment's python imports the checkout's modules, not
+    the copy's (round 10: a helper's "archive" runs tracked with the live checkout)."""
+    import gaitwatch.tracker as tracker
+
+    used = Path(tracker.__file__).resolve().parents[1]
+    if used != REPO:
+        raise SystemExit(
+            f"scripts/evaluate.py of {REPO} would track with the gaitwatch of {used}: run it "
+            f"with an environment that installs {REPO} (e.g. `make` there, then its "
+            ".venv/bin/python), or run the copy of this script that lives in that tree"
+        )
+
+
 VARIANTS: dict[str, dict[str, Any]] = {
     "plain": {"calibration_error": True},
     "exact": {},
@@ -331,6 +348,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(table(stored))
         return 0
+    _same_tree()
     trials = [t for t in args.trials if t != "all"]
     if "all" in args.trials:
         trials += list(WALKING_TRIALS) + ["normative"]
