@@ -657,18 +657,17 @@ class SilhouetteExtractor:
         solid = shadow
         if self._open is not None:
             solid = np.asarray(cv2.morphologyEx(shadow, cv2.MORPH_OPEN, self._open), np.uint8)
-        column = np.ones((k, 1), np.uint8)
-        # a body pixel has foreground on each of the k rows from it down; a cap pixel
-        # has a body pixel within the k rows from it down
-        body = cv2.erode(fg, column, anchor=(0, 0), borderType=cv2.BORDER_CONSTANT, borderValue=0)
-        reach = cv2.dilate(
-            body, column, anchor=(0, 0), borderType=cv2.BORDER_CONSTANT, borderValue=0
-        )
         # whole pieces only: a head fits in the band; a grey shirt reaches above it, and
         # half a torso would make the silhouette's top jump from frame to frame
         n, labels = cv2.connectedComponents(solid, connectivity=8)
-        if n <= 1:
+        if n <= 1:  # outlines only: the opening took them all
             return np.zeros_like(fg)
+        # a body pixel has foreground on each of the k rows from it down; a cap pixel
+        # has a body pixel within the k rows from it down
+        column = np.ones((k, 1), np.uint8)
+        outside = {"borderType": cv2.BORDER_CONSTANT, "borderValue": 0}
+        body = cv2.erode(fg, column, anchor=(0, 0), **outside)
+        reach = cv2.dilate(body, column, anchor=(0, 0), **outside)
         inside = np.bincount(labels[reach > 0], minlength=n)
         total = np.bincount(labels.ravel(), minlength=n)
         whole = inside >= 0.9 * total
