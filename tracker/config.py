@@ -49,6 +49,12 @@ class TrackerConfig:
     ipf: IPFConfig = field(default_factory=_shipped_ipf)
     stages: tuple[str, ...] = DEFAULT_STAGES
     target_px: float = 96.0  # person height in pixels at the working resolution
+    # Screen coarse, score fine: a batch of more than 4 x screen_keep particles (the IPF
+    # layer, the initial grid) is weighed with the person screen_px tall first, and only
+    # its screen_keep heaviest again at target_px; the rest weigh 0 (`likelihood.weights`).
+    # None weighs every particle at target_px.
+    screen_px: float | None = None
+    screen_keep: int = 324
     min_person_px: int = 150  # silhouette area (full resolution) below which nobody is seen
     init_refine_iterations: int = 10  # IPF iterations on the first frame after the grid search
     init_noise_scale: float = 3.0  # wider noise on R during those iterations
@@ -130,6 +136,14 @@ class TrackerConfig:
                 f"depth_along_heading={self.depth_along_heading!r}: "
                 "expected 'off', 'several' or 'always'"
             )
+        if self.screen_px is not None and not 0 < self.screen_px < self.target_px:
+            raise ValueError(
+                f"screen_px={self.screen_px!r}: expected a height in pixels above 0 and below "
+                f"target_px={self.target_px}, or None to weigh every particle at target_px"
+            )
+        keep = self.screen_keep
+        if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
+            raise ValueError(f"screen_keep={keep!r}: expected a whole number of particles >= 1")
         if "ipf" not in self.stages:
             raise ValueError("stages: the paper's 'ipf' iteration must be among them")
 

@@ -12,6 +12,11 @@ of configurations and returns their weights.
     w_i = Nc / (Ns + Nm)          (camera i; Ns + Nm = 0 counts as 1)
     w   = (1 / c) sum_i w_i       (c cameras)
 
+*Screen coarse, score fine* (``screen_px``): a large batch is weighed first
+against the same silhouettes at a coarser resolution, and only its
+``screen_keep`` heaviest again at the working one; the others weigh 0, so the
+selection, the weights and the estimate are the working resolution's alone.
+
 Recommended use::
 
     obs = FrameObservation.from_masks(masks, cameras)
@@ -29,6 +34,15 @@ from numpy.typing import NDArray
 from gaitwatch.tracker.body_model import BodyModel
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.render import PackedSilhouette, PackedViews, weigh_counts
+
+#: A batch's segments as `BodyModel.capsule_points` gives them: P (N, K, 3), ia, ib, rA, rB.
+Segments = tuple[
+    NDArray[np.float64],
+    NDArray[np.intp],
+    NDArray[np.intp],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
 
 
 def paper_weight(
@@ -52,6 +66,13 @@ def mask_box(mask: NDArray[np.bool_]) -> tuple[int, int, int, int] | None:
     return int(cols[0]), int(rows[0]), int(cols[-1]), int(rows[-1])
 
 
+#: Only a batch of more than this many times ``screen_keep`` particles is screened: weighing
+#: at half the height costs about three quarters of the working resolution's time a particle
+#: (docs/tracker-decisions.md, speed round 4), so a smaller batch would save nothing (the
+#: refinement's 972 against the IPF layer's 6561 and the initial grid's 15552).
+SCREEN_MIN_FACTOR = 4
+
+
 @dataclass
 class CameraObservation:
     """One camera's silhouette at working resolution, with the camera scaled to it."""
@@ -67,6 +88,9 @@ class FrameObservation:
     """The silhouettes of one frame from every camera."""
 
     views: list[CameraObservation]
+    # the same silhouettes at a coarser resolution, which screens large batches (`weights`)
+    coarse: FrameObservation | None = None
+    screen_keep: int = 0  # particles of a screened batch weighed again at this resolution
     # the views as the fused kernel takes them, packed on first use (views must not change after)
     _packed: PackedViews | None = field(default=None, init=False, repr=False, compare=False)
 
@@ -84,14 +108,47 @@ class FrameObservation:
         cameras: list[Camera],
         target_px: float = 96.0,
         margin: float = 0.5,
+        *,
+        screen_px: float | None = None,
+        screen_keep: int = 0,
     ) -> FrameObservation:
         """Scale each full-resolution mask so the person is about ``target_px`` tall.
 
         Masks must have the size of their camera; a mask with no pixel is kept
-        (its camera then only penalises model pixels: Nc = 0).
+        (its camera then only penalises model pixels: Nc = 0). With ``screen_px``
+        (below ``target_px``) the masks are also scaled so the person is about that
+        tall, and batches of more than `SCREEN_MIN_FACTOR` x ``screen_keep``
+        particles are screened there (`weights`); where no camera comes out smaller
+        than at ``target_px`` (a person already small) nothing is screened.
         """
         if len(masks) != len(cameras):
             raise ValueError(f"{len(masks)} masks for {len(cameras)} cameras")
+        obs = cls._scaled(masks, cameras, target_px, margin)
+        if screen_px is None:
+            return obs
+        if not 0 < screen_px < target_px:
+            raise ValueError(
+                f"screen_px={screen_px}: expected a height in pixels above 0 and below "
+                f"target_px={target_px}, or None to weigh every particle at target_px"
+            )
+        if screen_keep < 1:
+            raise ValueError(f"screen_keep={screen_keep}: keep at least one particle to weigh")
+        coarse = cls._scaled(masks, cameras, screen_px, margin)
+        if all(c.scale >= v.scale for c, v in zip(coarse.views, obs.views, strict=True)):
+            return obs
+        obs.coarse = coarse
+        obs.screen_keep = int(screen_keep)
+        return obs
+
+    @classmethod
+    def _scaled(
+        cls,
+        masks: list[NDArray[np.bool_]],
+        cameras: list[Camera],
+        target_px: float,
+        margin: float,
+    ) -> FrameObservation:
+        """The views with each mask scaled so the person is about ``target_px`` tall."""
         views = []
         for mask, cam in zip(masks, cameras, strict=True):
             mask = np.asarray(mask, dtype=bool)
@@ -118,14 +175,39 @@ class FrameObservation:
         self, model: BodyModel, Q: NDArray[np.float64]
     ) -> list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]:
         """(Nc, Ns, Nm) per camera for configurations (N, 31), in one compiled call."""
+        return self._counts(model.capsule_points(Q))
+
+    def _counts(
+        self, segments: Segments
+    ) -> list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]:
+        """`counts` of segments as `BodyModel.capsule_points` gives them."""
         packed = self.packed
-        nc, nm = weigh_counts(packed, *model.capsule_points(Q))
+        nc, nm = weigh_counts(packed, *segments)
         return [(nc[v], packed.areas[v] - nc[v], nm[v]) for v in range(len(self.views))]
 
-    def weights(self, model: BodyModel, Q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The paper's weight of each configuration (N, 31) -> (N,), mean over cameras."""
-        per_cam = [paper_weight(*c) for c in self.counts(model, Q)]
+    def _weights(self, segments: Segments) -> NDArray[np.float64]:
+        per_cam = [paper_weight(*c) for c in self._counts(segments)]
         return np.mean(per_cam, axis=0)
+
+    def weights(self, model: BodyModel, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The paper's weight of each configuration (N, 31) -> (N,), mean over cameras.
+
+        A screened batch (`from_masks`' ``screen_px``, more than `SCREEN_MIN_FACTOR`
+        x ``screen_keep`` particles) is weighed at the coarse resolution first; its
+        ``screen_keep`` heaviest there get their weight at this resolution, bit for
+        bit what they would get unscreened, and the others 0.
+        """
+        segments = model.capsule_points(Q)
+        N = segments[0].shape[0]
+        keep = self.screen_keep
+        if self.coarse is None or N <= SCREEN_MIN_FACTOR * keep:
+            return self._weights(segments)
+        rough = self.coarse._weights(segments)
+        best = np.sort(np.argpartition(-rough, keep - 1)[:keep])
+        P, ia, ib, rA, rB = segments
+        W = np.zeros(N)
+        W[best] = self._weights((P[best], ia, ib, rA, rB))
+        return W
 
     def overlap(self, model: BodyModel, Q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Mean over cameras of Nc / (Nc + Ns + Nm), in 0..1, for configurations (N, 31)."""

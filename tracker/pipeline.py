@@ -98,6 +98,13 @@ class SequenceTracker:
         obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
         return self.weigh(obs, Q), obs.overlap(self.model, Q)
 
+    def observe(self, masks: list[NDArray[np.bool_]]) -> FrameObservation:
+        """A frame's silhouettes at the working resolution (and the screening one, if set)."""
+        cfg = self.config
+        return FrameObservation.from_masks(
+            masks, self.cameras, cfg.target_px, screen_px=cfg.screen_px, screen_keep=cfg.screen_keep
+        )
+
     def observe_build(self, obs: FrameObservation) -> None:
         """Let the build estimate see this frame; switch to its model once it has chosen."""
         if not self._build.pending:
@@ -206,7 +213,7 @@ class SequenceTracker:
             return None
         if self.lost and not self._may_initialise(masks):
             return None
-        obs = FrameObservation.from_masks(masks, self.cameras, self.config.target_px)
+        obs = self.observe(masks)
         frame = FrameState(masks, obs, columns, origin, np.zeros(self.ipf.offsets.shape[1]))
         t = self._timed("observe", t)
         initialised = self.lost

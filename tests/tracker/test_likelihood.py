@@ -214,3 +214,70 @@ def test_weights_equal_the_plain_path_on_random_particles() -> None:
     got = obs.weights(model, Q)
     np.testing.assert_array_equal(got, want)
     assert np.ptp(got) > 0.5 and np.argmax(got) != np.argmin(got)  # the particles differ
+
+
+def _screened_scene(keep: int) -> tuple[BodyModel, list, list, np.ndarray]:  # type: ignore[type-arg]
+    """A walker seen by two cameras and 2000 particles around them (as the tracker weighs)."""
+    rng = np.random.default_rng(21)
+    model = BodyModel(1.72)
+    q = _walking_pose(model)
+    cams = [
+        side_view(),
+        look_at((2.5, -2.5, 1.2), (0.0, 0.0, 0.9), size=(640, 480), focal_px=600.0),
+    ]
+    masks = [_render(model, c, q) for c in cams]
+    sigma = np.where(np.arange(31) < 3, 0.05, 6.0)
+    Q = model.ground(model.clamp(q + rng.normal(0.0, 1.0, (2000, 31)) * sigma))
+    return model, cams, masks, Q
+
+
+def test_screened_weights_are_the_fine_ones_of_the_coarse_best() -> None:
+    """Screen coarse, score fine: the coarse resolution's `keep` heaviest get the working
+    resolution's weight bit for bit, every other particle 0; the coarse weights are those of a
+    plain observation at the screening height."""
+    keep = 300
+    model, cams, masks, Q = _screened_scene(keep)
+    plain = FrameObservation.from_masks(masks, cams)
+    screened = FrameObservation.from_masks(masks, cams, screen_px=48.0, screen_keep=keep)
+    assert screened.coarse is not None
+    for fine, rough in zip(screened.views, screened.coarse.views, strict=True):
+        assert rough.scale == pytest.approx(0.5 * fine.scale)  # the person 48 px tall, not 96
+    fine_w = plain.weights(model, Q)
+    rough_w = FrameObservation.from_masks(masks, cams, target_px=48.0).weights(model, Q)
+    got = screened.weights(model, Q)
+    kept = np.flatnonzero(got)
+    best = np.argsort(-rough_w, kind="stable")[:keep]
+    assert set(kept) <= set(best) and kept.size >= keep - 5  # a kept particle may weigh 0
+    np.testing.assert_array_equal(got[best], fine_w[best])
+    assert np.all(got[np.setdiff1d(np.arange(Q.shape[0]), best)] == 0.0)
+    # the screen keeps the heaviest: the fine best is among them
+    assert int(np.argmax(fine_w)) in set(best)
+    # the counts (the estimate's overlap, the build) stay the working resolution's
+    for a, b in zip(screened.counts(model, Q[:50]), plain.counts(model, Q[:50]), strict=True):
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_small_batches_and_large_keeps_are_not_screened() -> None:
+    """A batch of at most SCREEN_MIN_FACTOR x keep particles, and so any keep >= N, weighs
+    every particle at the working resolution: exactly today's weights."""
+    from gaitwatch.tracker.likelihood import SCREEN_MIN_FACTOR
+
+    model, cams, masks, Q = _screened_scene(0)
+    want = FrameObservation.from_masks(masks, cams).weights(model, Q)
+    for keep in (Q.shape[0] // SCREEN_MIN_FACTOR, Q.shape[0], 10 * Q.shape[0]):
+        obs = FrameObservation.from_masks(masks, cams, screen_px=48.0, screen_keep=keep)
+        np.testing.assert_array_equal(obs.weights(model, Q), want)
+
+
+def test_screening_refuses_bad_settings_and_skips_small_people() -> None:
+    model, cams, masks, _ = _screened_scene(0)
+    with pytest.raises(ValueError, match=r"screen_px=96.0.*below target_px=96.0"):
+        FrameObservation.from_masks(masks, cams, screen_px=96.0, screen_keep=10)
+    with pytest.raises(ValueError, match="screen_keep=0"):
+        FrameObservation.from_masks(masks, cams, screen_px=48.0, screen_keep=0)
+    # a person smaller than the screening height in every camera: nothing to screen with
+    tiny = np.zeros((480, 640), bool)
+    tiny[200:240, 300:315] = True
+    obs = FrameObservation.from_masks([tiny, tiny], cams, screen_px=48.0, screen_keep=10)
+    assert obs.coarse is None
