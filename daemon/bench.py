@@ -56,9 +56,10 @@ def paper_config() -> TrackerConfig:
     """The paper's configuration: one IPF layer a frame, M = 81, I = 3^4 = 81, 10 degrees.
 
     No addition that weighs particles (leg search, legs exchanged, ankle
-    search, refinement) and no hindsight pass; the stages that only read the
-    silhouettes' geometry (recentring, depth cue, heading) and the build's
-    choice stay, so the model follows the walker.
+    search, refinement), no hindsight pass, and every particle weighed at the
+    working resolution (no coarse screen, ``screen_px``); the stages that only
+    read the silhouettes' geometry (recentring, depth cue, heading) and the
+    build's choice stay, so the model follows the walker.
     """
     base = TrackerConfig()
     return replace(
@@ -70,6 +71,7 @@ def paper_config() -> TrackerConfig:
         legs_swap=False,
         ankle_search=False,
         retrack_frames=0,
+        screen_px=None,
     )
 
 

@@ -171,6 +171,14 @@ class FrameObservation:
             views.append(CameraObservation(wcam, scale, PackedSilhouette(wmask, margin), wmask))
         return cls(views)
 
+    def unscreened(self) -> FrameObservation:
+        """These views without the coarse screen: every particle weighed at this resolution."""
+        if self.coarse is None:
+            return self
+        obs = FrameObservation(self.views)
+        obs._packed = self.packed
+        return obs
+
     def counts(
         self, model: BodyModel, Q: NDArray[np.float64]
     ) -> list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]:

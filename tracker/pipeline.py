@@ -167,6 +167,9 @@ class SequenceTracker:
         return origin
 
     def _initialise(self, obs: FrameObservation, origin: NDArray[np.float64]) -> None:
+        # the exhaustive search weighs every particle at the working resolution: its grid
+        # spans every heading, and a screen would keep 2 % of it (tracker-decisions.md)
+        obs = obs.unscreened()
         Q0 = initial_grid(self.model, origin)
         self.ipf.initialise(Q0, self.weigh(obs, Q0))
         n = self.config.init_refine_iterations
