@@ -27,6 +27,7 @@ Seeds 0, 10 and 20 were tuned on (cases 0-7 render with seeds 0-27); report on o
     .venv/bin/python scripts/eval_walker_calibration.py --analyze --seeds 6 7 \
         --trials normative motion_capture_walk.trc --variants exact stooped-exact
     .venv/bin/python scripts/eval_walker_calibration.py --model    # the walker model's numbers
+    .venv/bin/python scripts/eval_walker_calibration.py --cut --seeds 40 50 --seconds 4   # feet cut
 """
 
 from __future__ import annotations
@@ -336,6 +337,90 @@ def analyze_compare(
     return all_ok
 
 
+@dataclass(frozen=True)
+class CutCase:
+    """A camera whose image cuts the walker's feet: height, tilt (down), roll, focal, and the
+    share of the standing walker's image below the bottom edge (at the walkway's centre)."""
+
+    cam_h: float
+    tilt: float
+    roll: float
+    focal: float
+    cut: float
+    size: tuple[int, int] = (640, 360)
+
+
+#: Bottom-cut views (`--cut`): a level phone at hip height with the feet just out (sarwesh's
+#: set-up, 16:9), more cut by webcams near the walker (4:3, 1.4 m away), a phone tilted up.
+CUT_CASES = (
+    CutCase(1.2, 0.0, 0.0, 500.0, 0.03),
+    CutCase(1.0, 1.0, 0.5, 420.0, 0.08, (640, 480)),
+    CutCase(1.5, 10.0, -1.0, 380.0, 0.10, (640, 480)),
+    CutCase(0.9, -3.0, 0.0, 500.0, 0.05),
+)
+
+
+def cut_distance(case: CutCase, height_m: float) -> float:
+    """The camera's distance from the walkway at which the standing walker's image has
+    ``case.cut`` of itself below the bottom edge; SystemExit when the head is then cut too."""
+    best, err = 0.0, np.inf
+    for d in np.arange(1.2, 9.0, 0.01):
+        cam = case_camera(Case(case.cam_h, case.tilt, case.roll, case.focal, 0.0, True, 0.0,
+                               case.size), float(d))  # fmt: skip
+        foot, head = cam.project(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, height_m]]))[:, 1]
+        e = abs(foot - case.size[1] - case.cut * (foot - head))
+        if e < err and head > 0.04 * case.size[1]:
+            best, err = float(d), e
+    if err > 2.0:
+        raise SystemExit(f"{case}: no distance cuts {case.cut:.0%} of the walker, head in view")
+    return best
+
+
+def evaluate_cut(cases: tuple[CutCase, ...], seconds: float, fps: float, seeds: list[int],
+                 assume_focal: bool) -> bool:  # fmt: skip
+    """Bottom-cut views calibrated by `walker_cut.calibrate_cut_walker` (the focal length given,
+    or with ``assume_focal`` the phone's default assumed), against the true camera."""
+    from gaitwatch.synth.scene import render_scene
+    from gaitwatch.tracker.walker_calibration import calibrate_walker
+    from gaitwatch.tracker.walker_cut import calibrate_cut_walker
+
+    all_ok = True
+    print(f"{'seed':>4} {'cam_h':>5} {'tilt':>5} {'roll':>5} {'focal':>5} {'cut':>4} {'dist':>4} | "
+          f"{'h err cm':>8} {'tilt err':>8} {'roll err':>8} | {'sd h cm':>7} {'sd tilt':>7} "
+          f"{'sd roll':>7} {'n cut':>5} {'ok':>3}")  # fmt: skip
+    for seed in seeds:
+        for i, case in enumerate(cases):
+            rng = np.random.default_rng(seed + i)
+            points, height = walk_points(None, seconds, fps, 0.0, rng)
+            d = cut_distance(case, height)
+            cam = case_camera(Case(case.cam_h, case.tilt, case.roll, case.focal, 0.0, True, 0.0,
+                                   case.size), d)  # fmt: skip
+            scene = render_scene(points, [cam], rng=rng, lead_in_frames=round(fps))
+            masks = segment(scene.frames[0])[scene.lead_in_frames :]
+            stated = round(height, 2)
+            focal = None if assume_focal else case.focal
+            whole = calibrate_walker(masks, case.size, stated, focal_px=focal or 500.0)
+            t0 = time.time()
+            res = calibrate_cut_walker(lambda m=masks: iter(m), case.size, stated, fps=fps,
+                                       focal_px=focal)  # fmt: skip
+            head = (f"{seed + i:4d} {case.cam_h:5.2f} {case.tilt:5.1f} {case.roll:5.1f} "
+                    f"{case.focal:5.0f} {case.cut:4.2f} {d:4.2f} | ")  # fmt: skip
+            if res.camera is None:
+                print(head + f"refused: {res.refusal}", flush=True)
+                all_ok = False
+                continue
+            tilt, roll = pose_angles(cam)
+            eh = 100 * (res.height_m - cam.center[2])
+            et, er = res.pitch_deg - tilt, res.roll_deg - roll
+            ok = abs(eh) <= 3 and abs(et) <= 1 and abs(er) <= 1
+            all_ok &= ok
+            print(head + f"{eh:+8.1f} {et:+8.2f} {er:+8.2f} | {100 * res.sigma['height_m']:7.1f} "
+                  f"{res.sigma['pitch_deg']:7.2f} {res.sigma['roll_deg']:7.2f} "
+                  f"{'cut' if whole.feet_cut else 'whole':>5} {'yes' if ok else 'NO':>3} "
+                  f"({time.time() - t0:.0f} s)", flush=True)  # fmt: skip
+    return all_ok
+
+
 def camera_alignment(est: Camera, true: Camera):
     """Points (N, 3) of ``est``'s world into ``true``'s: the rotation about the vertical and the
     horizontal shift that put ``est``'s centre and viewing direction onto ``true``'s."""
@@ -435,6 +520,16 @@ def main(argv: list[str] | None = None) -> int:
         default="product",
         help="product: as calibrate walker / analyze segment (default); lead-in: the old way",
     )
+    ap.add_argument(
+        "--cut",
+        action="store_true",
+        help="bottom-cut views (CUT_CASES), calibrated by the body model (tracker/walker_cut.py)",
+    )
+    ap.add_argument(
+        "--assume-focal",
+        action="store_true",
+        help="with --cut: no focal length given (the phone's default is assumed)",
+    )
     ap.add_argument("--model", action="store_true", help="print the walker model's constants")
     ap.add_argument("--only", type=int, nargs="*", help="case numbers to run")
     args = ap.parse_args(argv)
@@ -446,6 +541,9 @@ def main(argv: list[str] | None = None) -> int:
             args.trials, args.variants, args.seeds, args.height_error_cm, args.give_dist
         )
         return 0 if ok else 1
+    if args.cut:
+        cut = CUT_CASES if not args.only else tuple(CUT_CASES[i] for i in args.only)
+        return 0 if evaluate_cut(cut, args.seconds, args.fps, args.seeds, args.assume_focal) else 1
     cases = CASES if not args.only else tuple(CASES[i] for i in args.only)
     if args.give_focal:
         cases = tuple(replace(c, focal_given=True) for c in cases)

@@ -209,6 +209,16 @@ class WalkerCalibration:
     lean_rad : float
         The trunk's forward lean about the hips: fitted with the focal length
         given, `WALK_LEAN_RAD` when it is estimated.
+    feet_cut : bool
+        Refused because the image's bottom cuts the walker
+        (`gaitwatch.tracker.walker_cut` can calibrate such a walk).
+    method : str
+        How the camera height was found: "head-foot lines", or "body model" (the feet cut:
+        `gaitwatch.tracker.walker_cut`).
+    focal_source : str
+        "given", "estimated", or "assumed" (a typical phone's field of view, the feet cut).
+    detail : str
+        How the body model found the height (the feet cut), in words; "" otherwise.
     """
 
     camera: Camera | None
@@ -223,13 +233,19 @@ class WalkerCalibration:
     residual_px: float = float("nan")
     walk_angle_deg: float = float("nan")
     lean_rad: float = float("nan")
+    feet_cut: bool = False
+    method: str = "head-foot lines"
+    focal_source: str = ""
+    detail: str = ""
 
 
 # ---------------------------------------------------------------- silhouette ends
 
 
 def silhouette_outlines(
-    masks: Iterable[NDArray[np.bool_] | None], size: tuple[int, int] | None = None
+    masks: Iterable[NDArray[np.bool_] | None],
+    size: tuple[int, int] | None = None,
+    keep_cut_bottom: bool = False,
 ) -> Outlines:
     """The convex hull and centroid of the largest blob of each mask.
 
@@ -239,7 +255,9 @@ def silhouette_outlines(
     one frame in memory); a mask whose shape is not ``size`` (width, height)
     is a ValueError. The hull keeps every extreme point, so the head top and
     the feet can be read along any image direction later (`ends_along`); the
-    head's centre across is kept too (`HEAD_BAND`).
+    head's centre across is kept too (`HEAD_BAND`). ``keep_cut_bottom`` keeps the frames cut
+    by the bottom border alone too (counted in ``cut_bottom`` all the same): their head and
+    axis still tell the camera's verticals (`gaitwatch.tracker.walker_cut`).
     """
     hulls, cents, idx, heads = [], [], [], []
     cut_top = cut_bottom = cut_side = seen = 0
@@ -264,10 +282,12 @@ def silhouette_outlines(
         if y0 <= 0:
             cut_top += 1
             continue
+        side = x0 <= 0 or x0 + w >= W
         if y0 + h >= H:
             cut_bottom += 1
-            continue
-        if x0 <= 0 or x0 + w >= W:
+            if side or not keep_cut_bottom:
+                continue
+        elif side:
             cut_side += 1
             continue
         sub = (labels[y0 : y0 + h, x0 : x0 + w] == k).astype(np.uint8)
@@ -459,6 +479,18 @@ def vertical_vanishing_point(head: Array, foot: Array) -> Array:
     return np.linalg.svd(L)[2][-1]
 
 
+def vanishing_pose(V: Array, c: Array, f: float) -> tuple[float, float]:
+    """Pitch and roll (radians, as `rotation` takes them) of a camera of focal f and principal
+    point c whose image of world up meets at the homogeneous point V."""
+    up = np.array([V[0] - c[0] * V[2], V[1] - c[1] * V[2], f * V[2]])
+    up /= np.linalg.norm(up)
+    if up[1] > 0:  # world up points to the top of the image (camera -y)
+        up = -up
+    pitch = float(np.arcsin(np.clip(-up[2], -1, 1)))
+    roll = float(np.arcsin(np.clip(up[0] / max(np.cos(pitch), 1e-6), -1, 1)))
+    return pitch, roll
+
+
 def _floor_points(f: float, c: Array, R: Array, h: float, uv: Array, dist: Array | None) -> Array:
     """Floor points (N, 3) under pixels for a camera at (0, 0, h)."""
     if dist is not None and np.any(dist):
@@ -537,13 +569,7 @@ class _Problem:
 
 def _start(prob: _Problem, f: float) -> tuple[float, float, float] | None:
     """Pitch, roll (from the vanishing point) and camera height (from the heights) for f."""
-    V = vertical_vanishing_point(prob.head, prob.foot)
-    up = np.array([V[0] - prob.c[0] * V[2], V[1] - prob.c[1] * V[2], f * V[2]])
-    up /= np.linalg.norm(up)
-    if up[1] > 0:  # world up points to the top of the image (camera -y)
-        up = -up
-    pitch = float(np.arcsin(np.clip(-up[2], -1, 1)))
-    roll = float(np.arcsin(np.clip(up[0] / max(np.cos(pitch), 1e-6), -1, 1)))
+    pitch, roll = vanishing_pose(vertical_vanishing_point(prob.head, prob.foot), prob.c, f)
     R = rotation(pitch, roll)
     # heights scale with the camera height: measure at h = 1, then scale
     B = _floor_points(f, prob.c, R, 1.0, prob.foot, prob.dist)
@@ -849,7 +875,7 @@ def calibrate_outlines(
     # most frames cut: the few whole ones are likelier a segmentation slip than the person
     if n < MIN_FRAMES or n < ends.seen / 2:
         if ends.seen >= MIN_FRAMES and ends.cut_bottom >= max(ends.cut_top, ends.cut_side):
-            return _refuse(
+            refusal = _refuse(
                 f"the feet are cut by the bottom of the image in {ends.cut_bottom} of "
                 f"{ends.seen} frames (the silhouette reaches the image's bottom edge: the "
                 f"feet out of view, or a shadow or the floor taken for the person): aim the "
@@ -857,6 +883,7 @@ def calibrate_outlines(
                 f"or give --background with an image of the empty scene",
                 n,
             )
+            return replace(refusal, feet_cut=True)
         if ends.seen >= MIN_FRAMES and ends.cut_top >= ends.cut_side:
             return _refuse(
                 f"the head is cut by the top of the image in {ends.cut_top} of {ends.seen} "
@@ -959,6 +986,7 @@ def calibrate_outlines(
         focal_px=f,
         sigma=sigma,
         focal_given=focal_px is not None,
+        focal_source="given" if focal_px is not None else "estimated",
         frames_used=n,
         residual_px=float(np.median(resid)),
         walk_angle_deg=walk_angle,

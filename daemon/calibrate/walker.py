@@ -35,6 +35,7 @@ from gaitwatch.tracker.silhouette import (
     estimate_background,
 )
 from gaitwatch.tracker.walker_calibration import WalkerCalibration, calibrate_walker
+from gaitwatch.tracker.walker_cut import calibrate_cut_walker
 
 logger = logging.getLogger(__name__)
 
@@ -163,21 +164,34 @@ def _masks(
             yield ext.apply(frame)
 
 
+def _video_fps(video: Path) -> float:
+    """The clip's frame rate (20 where the file does not say), for the tracker's frames."""
+    with FrameSource(str(video)) as src:
+        fps = float(src.info.fps or 0.0)
+    return fps if np.isfinite(fps) and fps > 0 else 20.0
+
+
 def describe(res: WalkerCalibration) -> str:
     """The result in words: camera 1.21 m above the floor, tilted 3.4 degrees down, ..."""
     s = res.sigma
-    focal = (
-        f"focal {res.focal_px:.0f} px (given)"
-        if res.focal_given
-        else f"focal {res.focal_px:.0f} px (+-{100 * s['focal_px'] / res.focal_px:.1f} %)"
-    )
+    if res.focal_source == "assumed":
+        rel = 100 * s["focal_px"] / res.focal_px
+        focal = f"focal {res.focal_px:.0f} px (assumed, +-{rel:.0f} %)"
+    elif res.focal_given:
+        focal = f"focal {res.focal_px:.0f} px (given)"
+    else:
+        focal = f"focal {res.focal_px:.0f} px (+-{100 * s['focal_px'] / res.focal_px:.1f} %)"
     way = "down" if res.pitch_deg >= 0 else "up"
+    how = (
+        res.detail
+        if res.method == "body model"
+        else f"from {res.frames_used} frames, the walk {res.walk_angle_deg:.0f} degrees from "
+        f"the image plane, head tops fitted to {res.residual_px:.1f} px (median)"
+    )
     return (
         f"camera {res.height_m:.2f} m above the floor (+-{100 * s['height_m']:.1f} cm), "
         f"tilted {abs(res.pitch_deg):.1f} degrees {way} (+-{s['pitch_deg']:.1f}), "
-        f"roll {res.roll_deg + 0.0:.1f} degrees (+-{s['roll_deg']:.1f}), {focal}; "
-        f"from {res.frames_used} frames, the walk {res.walk_angle_deg:.0f} degrees from the "
-        f"image plane, head tops fitted to {res.residual_px:.1f} px (median)"
+        f"roll {res.roll_deg + 0.0:.1f} degrees (+-{s['roll_deg']:.1f}), {focal}; {how}"
     )
 
 
@@ -220,6 +234,12 @@ def calibrate_from_video(
         dist=dist,
         name=name or video.stem,
     )
+    if res.feet_cut:
+        # no floor point: the verticals from the walker, the height from the body model
+        res = calibrate_cut_walker(
+            lambda: _masks(video, bg, picked, None, [0]), size, height_m, fps=_video_fps(video),
+            focal_px=focal_px, hfov_deg=hfov_deg, dist=dist, name=name or video.stem,
+        )  # fmt: skip
     if res.refusal is not None or res.camera is None:
         raise WalkerRefused(f"{video}: {res.refusal}")
     text = describe(res)
@@ -282,7 +302,7 @@ def result_metadata(
 ) -> dict[str, float | int | str | bool]:
     """A walker calibration's numbers and their sigmas, as the [metadata] table holds them
     (`calibrate walker`, `analyze` without --calib and the daemon's walker calibration)."""
-    return {
+    meta: dict[str, float | int | str | bool] = {
         "calibrated_by": calibrated_by,
         "walker_height_m": float(height_m),
         "camera_height_m": round(r.height_m, 4),
@@ -295,5 +315,9 @@ def result_metadata(
         "focal_sigma_px": round(r.sigma["focal_px"], 2),
         "focal_given": bool(r.focal_given),
         "frames_used": int(r.frames_used),
-        "residual_px": round(r.residual_px, 2),
+        "method": r.method,
+        "focal_source": r.focal_source,
     }
+    if np.isfinite(r.residual_px):  # the body model's fit (the feet cut) has no head residual
+        meta["residual_px"] = round(r.residual_px, 2)
+    return meta
