@@ -173,9 +173,10 @@ def measure_episode(episode: Episode, ctx: WorkerContext) -> dict[str, Any]:
     points, weights = result.trajectories()
     overlaps = [est.overlap for est in result.estimates if est is not None]
     tracked = len(overlaps)
+    views = uniform_views(result.views(), episode.times, episode.fps)
     points, weights = uniform_time(points, weights, episode.times, episode.fps)
     centers = camera_centers(result.cameras)
-    bouts = measure_bouts(points, weights, episode.fps, centers) if tracked >= 2 else []
+    bouts = measure_bouts(points, weights, episode.fps, centers, views) if tracked >= 2 else []
     if not bouts:
         return unmeasurable(
             episode,
@@ -261,6 +262,20 @@ def uniform_time(
     w = np.interp(grid, tt, weights[tracked])
     w[far] = 0.0
     return out, w
+
+
+def uniform_views(
+    views: NDArray[np.float64], times: NDArray[np.float64], fps: float
+) -> NDArray[np.float64]:
+    """Per-frame camera counts taken at ``times`` on `uniform_time`'s grid: the fewer of the
+    two frames around each instant (a stride one camera saw alone in part stays so)."""
+    t = np.asarray(times, np.float64) - float(times[0])
+    grid = np.arange(0.0, t[-1] + 0.5 / fps, 1.0 / fps)
+    if grid.size == t.size and np.allclose(grid, t, atol=0.25 / fps):
+        return views
+    before = np.clip(np.searchsorted(t, grid, side="right") - 1, 0, t.size - 1)  # last t <= g
+    after = np.clip(np.searchsorted(t, grid, side="left"), 0, t.size - 1)  # first t >= g
+    return np.minimum(views[before], views[after])
 
 
 EpisodeFn = Callable[[Episode, WorkerContext], dict[str, Any]]

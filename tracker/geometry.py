@@ -85,6 +85,19 @@ def cut_at_side(masks: list[NDArray[np.bool_]], cameras: list[Camera]) -> bool:
     return bool(seen) and all(seen)
 
 
+def whole_views(masks: list[NDArray[np.bool_]], cameras: list[Camera], min_px: int) -> int:
+    """How many cameras see the person whole: at least ``min_px`` pixels, not reaching the
+    image's left or right edge (a foot out of one camera's image is that camera's blind spot:
+    a corner camera's cut view let a model foot fold back 0.6 m; round 11 of the decision log)."""
+    n = 0
+    for mask, cam in zip(masks, cameras, strict=True):
+        box = mask_box(mask)
+        if box is None or int(mask.sum()) < min_px:
+            continue
+        n += not (box[0] <= 1 or box[2] >= cam.size[0] - 2)
+    return n
+
+
 def floor_direction(camera: Camera) -> tuple[NDArray[np.float64], float] | None:
     """The camera's optical axis on the floor: unit (2,) direction away from the camera,
     and the axis' horizontal part (its length before normalising). None for a camera

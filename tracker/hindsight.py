@@ -159,4 +159,5 @@ def blend(
         weight=float(weight[0]),
         overlap=float(overlap[0]),
         cut_at_side=forward.cut_at_side,
+        views=forward.views,
     )

@@ -37,6 +37,7 @@ from gaitwatch.tracker.geometry import (
     floor_direction,
     silhouette_columns,
     touches_border,
+    whole_views,
 )
 from gaitwatch.tracker.ipf import IntervalParticleFilter, initial_grid
 from gaitwatch.tracker.joints import JOINTS
@@ -251,4 +252,5 @@ class SequenceTracker:
             overlap=overlap,
             initialised=initialised,
             cut_at_side=cut,
+            views=whole_views(masks, self.cameras, self.config.min_person_px),
         )

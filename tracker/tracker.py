@@ -110,10 +110,22 @@ class TrackResult:
             w[k] = est.overlap
         return pts, w
 
+    def views(self, first: int = 0, last: int | None = None) -> NDArray[np.float64]:
+        """Cameras that saw the person whole in frames first..last (`FrameEstimate.views`), 0 where
+        `trajectories` has no point."""
+        last = self.frames - 1 if last is None else last
+        v = np.zeros(last - first + 1)
+        for k, est in enumerate(self.estimates[first : last + 1]):
+            if est is not None and not est.cut_at_side:
+                v[k] = est.views
+        return v
+
     def bouts(self) -> list[Bout]:
         """The walking bouts of the tracked frames, each measured (`measure_bouts`)."""
         points, weights = self.trajectories()
-        return measure_bouts(points, weights, self.fps, camera_centers(self.cameras))
+        return measure_bouts(
+            points, weights, self.fps, camera_centers(self.cameras), views=self.views()
+        )
 
 
 def camera_centers(cameras: Sequence[Camera]) -> NDArray[np.float64]:
@@ -127,13 +139,15 @@ def measure_bouts(
     weights: NDArray[np.float64],
     fps: float,
     centers: NDArray[np.float64] | None = None,
+    views: NDArray[np.float64] | None = None,
 ) -> list[Bout]:
     """Runs of tracked frames (NaN where untracked) split by gaps over `BOUT_MAX_GAP_S` and by
     leaps of the root faster than `BOUT_MAX_SPEED_MPS`, of at least `BOUT_MIN_S`, each
     measured by `gait.analyze_gait` weighed by ``weights``.
 
     ``points`` (T, 3) per joint are sampled at the uniform rate ``fps``; ``centers`` are the
-    cameras' (`camera_centers`), without which a lone camera's depth wobble may read as turns.
+    cameras' (`camera_centers`), without which a lone camera's depth wobble may read as turns;
+    ``views`` (T,) how many of them saw each frame (`TrackResult.views`).
     """
     from gaitwatch.tracker.gait import analyze_gait
 
@@ -153,7 +167,9 @@ def measure_bouts(
     for first, last in runs:
         pts = {name: P[first : last + 1] for name, P in points.items()}
         w = weights[first : last + 1]
-        out.append(Bout(first, last, analyze_gait(pts, fps, weights=w, camera_centers=centers)))
+        v = None if views is None else views[first : last + 1]
+        gait = analyze_gait(pts, fps, weights=w, camera_centers=centers, views=v)
+        out.append(Bout(first, last, gait))
     return out
 
 

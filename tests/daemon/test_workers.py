@@ -19,6 +19,7 @@ from gaitwatch.daemon.workers import (
     step_row,
     stride_row,
     uniform_time,
+    uniform_views,
     warm_up_tracker,
 )
 from gaitwatch.synth.scene_setups import side_view
@@ -158,6 +159,16 @@ def test_irregular_frame_times_are_resampled_to_the_frame_rate() -> None:
     # regular times pass through untouched
     same, _ = uniform_time({"sacrum": np.zeros((40, 3))}, np.ones(40), t_full, fps)
     assert same["sacrum"].shape == (40, 3)
+
+
+def test_camera_counts_follow_the_grid_and_keep_the_fewer() -> None:
+    # frames 0-9 at 20 fps with frame 5 dropped: the grid's instant 5 lies between 4 and 6
+    t = np.r_[np.arange(5), np.arange(6, 10)] / 20.0
+    views = np.array([2, 2, 2, 2, 1, 2, 2, 2, 2], dtype=float)
+    out = uniform_views(views, 100.0 + t, 20.0)
+    assert out.tolist() == [2, 2, 2, 2, 1, 1, 2, 2, 2, 2]
+    regular = np.arange(9) / 20.0
+    assert uniform_views(views, regular, 20.0).tolist() == views.tolist()
 
 
 def test_a_long_gap_is_not_invented() -> None:

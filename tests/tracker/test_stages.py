@@ -169,7 +169,7 @@ def test_a_body_cut_by_the_images_side_is_tracked_but_times_no_step() -> None:
     """`cut_at_side`: every camera that sees the person sees its silhouette reach the left or
     right edge (walking out of view); those frames are NaN in the gait's trajectories."""
     from gaitwatch.tracker.config import FrameEstimate
-    from gaitwatch.tracker.geometry import cut_at_side
+    from gaitwatch.tracker.geometry import cut_at_side, whole_views
     from gaitwatch.tracker.joints import JOINTS
     from gaitwatch.tracker.tracker import TrackResult
 
@@ -181,6 +181,10 @@ def test_a_body_cut_by_the_images_side_is_tracked_but_times_no_step() -> None:
     assert cut_at_side([at_left], [cam]) and not cut_at_side([at_bottom], [cam])
     assert not cut_at_side([inside], [cam]) and not cut_at_side([np.zeros_like(inside)], [cam])
     assert not cut_at_side([at_left, inside], [cam, cam])  # the other camera sees it whole
+    # ...but only the other camera counts as seeing the person whole; a foot cut off at the
+    # bottom is not out of the camera's sight sideways
+    assert whole_views([at_left, inside], [cam, cam], 10) == 1
+    assert whole_views([at_bottom, inside, np.zeros_like(inside)], [cam] * 3, 10) == 2
     est = [
         FrameEstimate({n: np.zeros(3) for n in JOINTS}, np.zeros(31), 0.5, 0.5, cut_at_side=c)
         for c in (False, True, False)

@@ -56,6 +56,7 @@ from gaitwatch.tracker.gait.legs import apply_swap, crossing_swaps, fix_leg_swap
 from gaitwatch.tracker.gait.parameters import (
     MAX_STEP_S,
     PARAMETER_KEYS,
+    PLANT_WINDOW_S,
     build_rows,
     episode_parameters,
 )
@@ -179,6 +180,7 @@ def analyze_gait(
     refine_events: bool = True,
     relabel_crossings: bool = True,
     camera_centers: Array | None = None,
+    views: Array | None = None,
 ) -> GaitAnalysis:
     """Gait events, steps, strides and the section-5 parameters of one episode.
 
@@ -206,6 +208,10 @@ def analyze_gait(
         World centres of the cameras that tracked the points: with one
         camera, its viewing rays are the depth's weak direction
         (`floor_path`); without, that direction is read from the path.
+    views : (T,) ndarray, optional
+        How many cameras saw the person in each frame. Where several saw enough of
+        a bout, the lengths and speeds of the steps and strides that one camera alone
+        saw are left out (`one_camera_rows`).
 
     Returns
     -------
@@ -311,6 +317,17 @@ def analyze_gait(
         )
         for i in partial:
             steps[i] = {**steps[i], "length_m": None, "width_m": None}
+    lone = [] if views is None else one_camera_rows(strides, views, fps)
+    if lone and len(strides) - len(lone) >= MIN_TRIANGULATED_STRIDES:
+        lone_steps = one_camera_rows(steps, views, fps)
+        notes.append(
+            f"{len(lone)} stride(s) and {len(lone_steps)} step(s) that one camera alone saw: "
+            "their lengths and speeds left out, as the others' are triangulated"
+        )
+        for i in lone:
+            strides[i] = {**strides[i], "length_m": None, "speed_mps": None}
+        for i in lone_steps:
+            steps[i] = {**steps[i], "length_m": None, "width_m": None}
     quality = _quality(fixed, weights, swapped, valid, len(strides), len(steps))
     params = episode_parameters(
         steps, strides, duration_s=duration, distance_m=distance, quality=quality
@@ -381,6 +398,33 @@ def analyze_gait(
         relabelled_bouts=len(relabelled),
         depth_jump_frames=int(jumps.sum()),
     )
+
+
+#: Strides that several cameras saw whole, needed before one camera's are left out.
+MIN_TRIANGULATED_STRIDES = 2
+
+
+def one_camera_rows(rows: list[dict[str, Any]], views: Array, fps: float) -> list[int]:
+    """Indices of the step or stride rows during which, in some frame (up to the landing
+    footprint's), fewer than two cameras saw the person whole, in a bout that several
+    cameras saw at other times.
+
+    One camera's depth is its weak direction: in a two-camera rig, a walker seen by one
+    corner camera alone, some 25 degrees off its ray, had stride speeds of 1.03-1.13 m/s
+    where the two cameras together read 1.20-1.28 and the walk was 1.25 m/s (harness,
+    Rajagopal's trial, two views, seed 8; docs/tracker-decisions.md, round 11).
+    """
+    v = np.asarray(views, dtype=float)
+    if v.size == 0 or np.nanmax(v) < 2:
+        return []
+    out = []
+    for i, r in enumerate(rows):
+        a = max(0, int(np.floor(r["start_s"] * fps)))
+        # the landing footprint is read over the frames just after the last heel strike
+        b = min(v.size - 1, int(np.ceil((r["end_s"] + PLANT_WINDOW_S[1]) * fps)))
+        if b < a or np.nanmin(v[a : b + 1]) < 2:
+            out.append(i)
+    return out
 
 
 def interval_cadence(events: list[Event], fps: float) -> float | None:
