@@ -103,6 +103,9 @@ class TrackerConfig:
     # stuck on the wrong image leg, a model half a cycle out of phase, a
     # push-off the ankle's white noise lags).
     leg_search: bool = True
+    # with several cameras a searched leg must weigh this fraction more than the filter's
+    # own to be taken (a camera's cut or end-on view can leave a leg's pose nearly free)
+    leg_search_margin_several: float = 0.0
     legs_swap: bool = True
     ankle_search: bool = True
     # refine: a finer pass over the refine_M heaviest particles (0 turns it off).
@@ -179,3 +182,6 @@ class FrameEstimate:
     # the silhouette reaches the image's left or right edge in every camera that sees the
     # person (`geometry.cut_at_side`): the pose is tracked, its steps are not read
     cut_at_side: bool = False
+    # cameras whose silhouette holds the person: with one of several, the depth is that
+    # camera's weak direction, so the gait measures lengths where more see (`gait.analysis`)
+    views: int = 1
