@@ -52,9 +52,9 @@ class TrackerConfig:
     # Screen coarse, score fine: a batch of more than 4 x screen_keep particles (the IPF
     # layer; not the first frame's exhaustive search) is weighed with the person screen_px
     # tall first, and only its screen_keep heaviest again at target_px; the rest weigh 0.
-    # None weighs every particle at target_px. 32 px: the tracking's CPU 0.80 for side
-    # +1.3 +- 2.7 mm, two views +0.1 +- 0.5 mm, real clips unchanged (tracker-decisions.md).
-    screen_px: float | None = 32.0
+    # None (ships) weighs every particle at target_px. 32 px would cost the tracking 0.80 of
+    # its CPU, but sarwesh's cadence then read 119.6 against 106.9 (tracker-decisions.md).
+    screen_px: float | None = None
     screen_keep: int = 324
     min_person_px: int = 150  # silhouette area (full resolution) below which nobody is seen
     init_refine_iterations: int = 10  # IPF iterations on the first frame after the grid search

@@ -34,7 +34,7 @@ def walk_masks() -> list[np.ndarray]:
 def test_a_keep_of_every_particle_tracks_as_no_screen(walk_masks: list[np.ndarray]) -> None:
     """screen_keep >= every batch: the estimates are those of no screen bit for bit; a real
     screen changes them (it is switched on) but still follows the walker."""
-    today = _track(TrackerConfig(retrack_frames=0, screen_px=None), walk_masks)
+    today = _track(TrackerConfig(retrack_frames=0), walk_masks)
     whole = _track(TrackerConfig(retrack_frames=0, screen_px=48.0, screen_keep=10**6), walk_masks)
     assert len(today) == len(whole) == len(walk_masks)
     for a, b in zip(today, whole, strict=True):
@@ -51,7 +51,7 @@ def test_a_screened_layer_weighs_only_its_keep(walk_masks: list[np.ndarray]) -> 
     from gaitwatch.tracker.pipeline import SequenceTracker
 
     cam = side_view()
-    for config, unweighed in ((TrackerConfig(), 6561 - 324), (TrackerConfig(screen_px=None), 0)):
+    for config, unweighed in ((TrackerConfig(screen_px=32.0), 6561 - 324), (TrackerConfig(), 0)):
         tracker = SequenceTracker([cam], HEIGHT, config, np.random.default_rng(0))
         assert tracker.step([walk_masks[0]]) is not None  # the exhaustive search
         assert tracker.ipf.weights is not None
@@ -62,11 +62,12 @@ def test_a_screened_layer_weighs_only_its_keep(walk_masks: list[np.ndarray]) -> 
         assert first < 100  # a model pose off the silhouette altogether weighs 0 too
 
 
-def test_the_screen_ships_and_the_paper_weighs_at_one_resolution() -> None:
-    from gaitwatch.daemon.bench import paper_config
+def test_no_screen_ships_and_the_paper_weighs_at_one_resolution() -> None:
+    from gaitwatch.daemon.bench import bench_config, paper_config
 
-    assert TrackerConfig().screen_px == 32.0 and TrackerConfig().screen_keep == 324
+    assert TrackerConfig().screen_px is None and TrackerConfig().screen_keep == 324
     assert paper_config().screen_px is None
+    assert bench_config(paper=True, fields={"screen_px": 32}).screen_px == 32
 
 
 @pytest.mark.parametrize(
@@ -76,7 +77,7 @@ def test_the_screen_ships_and_the_paper_weighs_at_one_resolution() -> None:
         ({"screen_px": 0.0}, "screen_px=0.0"),
         ({"screen_keep": 0}, "screen_keep=0"),
         ({"screen_keep": 3.5}, "screen_keep=3.5"),
-        ({"target_px": 24.0}, r"screen_px=32.0.*below target_px=24.0"),
+        ({"screen_px": 32.0, "target_px": 24.0}, r"screen_px=32.0.*below target_px=24.0"),
     ],
 )
 def test_bad_screening_fields_are_refused(fields: dict[str, float], message: str) -> None:
