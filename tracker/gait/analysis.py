@@ -336,7 +336,9 @@ def analyze_gait(
         # the crossings time the step period better than two end events do; not where the
         # tracker's legs could not be told apart (Sports2D: they read 48.6 steps/min for a
         # walk whose heel strikes came 18 frames apart at 30 fps)
-        cadence, _ = crossing_cadence(P["l_ankle"], P["r_ankle"], bouts, fps)
+        cadence, _ = crossing_cadence(
+            P["l_ankle"], P["r_ankle"], bouts, fps, seen=_several_saw(views, bouts, fps)
+        )
         if cadence is not None:
             params["cadence_spm"] = round(cadence, 4)  # as `episode_parameters` rounds
     if params["cadence_spm"] is None:
@@ -398,6 +400,24 @@ def analyze_gait(
         relabelled_bouts=len(relabelled),
         depth_jump_frames=int(jumps.sum()),
     )
+
+
+#: Seconds of a bout several cameras must see whole before only they time its crossings.
+MIN_SEVERAL_S = 1.5
+
+
+def _several_saw(views: Array | None, bouts: list[Bout], fps: float) -> NDArray[np.bool_] | None:
+    """Frames several cameras saw whole, where they cover at least `MIN_SEVERAL_S` of every
+    bout; else None (time the crossings everywhere). The feet's order along the walk is the
+    depth of a camera the walk heads toward: a corner camera alone timed the first
+    crossing of Parkinson's walk 2.3 frames early (round 11 of the decision log)."""
+    if views is None:
+        return None
+    v = np.asarray(views, dtype=float)
+    several = v >= 2
+    if not bouts or any(several[b.start : b.stop].sum() < MIN_SEVERAL_S * fps for b in bouts):
+        return None
+    return several
 
 
 #: Strides that several cameras saw whole, needed before one camera's are left out.

@@ -83,7 +83,11 @@ def trim_end_intervals(t: Array) -> Array:
 
 
 def crossing_cadence(
-    l_foot: Array, r_foot: Array, bouts: list[Bout], fps: float
+    l_foot: Array,
+    r_foot: Array,
+    bouts: list[Bout],
+    fps: float,
+    seen: NDArray[np.bool_] | None = None,
 ) -> tuple[float | None, int]:
     """Steps per minute from the feet's crossings in the straight bouts, and the steps counted.
 
@@ -93,6 +97,9 @@ def crossing_cadence(
         Ankle trajectories of the episode (smoothed, labels fixed).
     bouts : list of Bout
     fps : float
+    seen : (T,) bool ndarray, optional
+        Frames whose crossings may be timed (those several cameras saw): each run of
+        them is counted on its own, so a stretch between runs adds no step.
 
     Returns
     -------
@@ -104,12 +111,17 @@ def crossing_cadence(
     """
     steps, frames = 0, 0.0
     for b in bouts:
-        sl = slice(b.start, b.stop)
-        d = (np.asarray(l_foot)[sl] - np.asarray(r_foot)[sl]) @ b.forward
-        t = trim_end_intervals(zero_crossings(d, MIN_STEP_S * fps))
-        if t.size >= 2:
-            steps += t.size - 1
-            frames += float(t[-1] - t[0])
+        pieces = [(b.start, b.stop)]
+        if seen is not None:
+            idx = np.flatnonzero(seen[b.start : b.stop]) + b.start
+            cuts = np.flatnonzero(np.diff(idx) > 1) + 1
+            pieces = [(int(p[0]), int(p[-1]) + 1) for p in np.split(idx, cuts) if p.size]
+        for start, stop in pieces:
+            d = (np.asarray(l_foot)[start:stop] - np.asarray(r_foot)[start:stop]) @ b.forward
+            t = trim_end_intervals(zero_crossings(d, MIN_STEP_S * fps))
+            if t.size >= 2:
+                steps += t.size - 1
+                frames += float(t[-1] - t[0])
     if steps < MIN_CROSSING_STEPS or frames <= 0:
         return None, steps
     return 60.0 * steps / (frames / fps), steps

@@ -32,6 +32,26 @@ def test_crossing_cadence_of_an_analytic_walk(cadence: float) -> None:
     assert steps >= int(4.0 * cadence / 60.0) - 2
 
 
+def test_only_the_frames_several_cameras_saw_time_the_crossings() -> None:
+    fps, step = 20.0, 60.0 / 110.0 * 20.0  # 110 steps/min: a crossing every 10.9 frames
+    t = np.arange(120.0)
+    ahead = np.sin(np.pi * (t - 6.7) / step)
+    # one camera alone over the first 12 frames read the feet 2.5 frames early: a first
+    # interval 23 % long, which the end trim keeps (Parkinson's walk, two views, seed 8)
+    ahead[:12] = np.sin(np.pi * (t[:12] + 2.5 - 6.7) / step)
+    l_foot = np.stack([ahead, np.zeros(120), np.zeros(120)], axis=1)
+    r_foot = np.zeros((120, 3))
+    bout = Bout(0, 120, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    seen = np.ones(120, bool)
+    seen[:12] = False
+    seen[60:66] = False  # a lone stretch inside the bout adds no step
+    skewed, _ = crossing_cadence(l_foot, r_foot, [bout], fps)
+    got, steps = crossing_cadence(l_foot, r_foot, [bout], fps, seen=seen)
+    assert skewed == pytest.approx(107.5, abs=0.5)
+    assert got == pytest.approx(110.0, abs=0.1)
+    assert steps >= 7
+
+
 def test_an_odd_end_interval_is_dropped_and_a_limp_is_kept() -> None:
     steady = 0.65 * np.arange(6) + 0.95
     t = np.r_[0.0, steady]  # the track began with the feet together: a 0.95 s "step"
