@@ -103,10 +103,10 @@ class TrackerConfig:
     # stuck on the wrong image leg, a model half a cycle out of phase, a
     # push-off the ankle's white noise lags).
     leg_search: bool = True
-    # with several cameras a searched leg must weigh this fraction more than the filter's
-    # own to be taken: a camera's cut or end-on view leaves a leg's pose nearly free, and
-    # the search folded one back 0.6 m (two views, 30 runs: cadence within 2 steps/min on
-    # 29, was 26; docs/tracker-decisions.md, round 11)
+    # where several cameras see the person, a searched leg must weigh this fraction more
+    # than the filter's own to be taken: a camera's cut or end-on view leaves a leg's pose
+    # nearly free, and the search folded one back 0.6 m (two views, 30 runs: cadence and
+    # speed both within the targets on 28, was 26; docs/tracker-decisions.md, round 11)
     leg_search_margin_several: float = 0.02
     legs_swap: bool = True
     ankle_search: bool = True

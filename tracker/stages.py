@@ -284,13 +284,14 @@ def _merge(tracker: SequenceTracker, frame: FrameState, Q: NDArray[np.float64]) 
 def leg_search_stage(tracker: SequenceTracker, frame: FrameState) -> None:
     """Either leg set to each pose of a coarse grid: a leg stuck on the wrong image leg can jump.
 
-    With several cameras a searched pose must beat the filter's by ``leg_search_margin_several``:
-    one camera seeing the person cut at its side and the other nearly end-on hardly tell
-    where a leg is, and the search then jumps it on a likelihood's noise.
+    Where several cameras see the person, a searched pose must beat the filter's by
+    ``leg_search_margin_several``: one camera seeing the person cut at its side and the other
+    nearly end-on hardly tell where a leg is, and the search then jumps it on a likelihood's
+    noise. Where one camera sees alone it searches as a lone camera does.
     """
     Q = leg_search(tracker.model, tracker.ipf.estimate)
     W = tracker.weigh(frame.obs, Q)
-    if len(tracker.cameras) > 1:
+    if sum(1 for mask in frame.masks if mask.any()) > 1:
         W = W * (1.0 - tracker.config.leg_search_margin_several)
     tracker.ipf.update(Q, W, merge=True)
 
