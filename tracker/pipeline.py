@@ -244,6 +244,7 @@ class SequenceTracker:
         P = self.model.points(q)[0]
         overlap = float(obs.overlap(self.model, q[None, :])[0])
         cut = cut_at_side(masks, self.cameras)
+        views = whole_views(masks, self.cameras, self.config.min_person_px)
         self._timed("observe", t)
         return FrameEstimate(
             points={name: P[i] for i, name in enumerate(JOINTS)},
@@ -252,5 +253,5 @@ class SequenceTracker:
             overlap=overlap,
             initialised=initialised,
             cut_at_side=cut,
-            views=whole_views(masks, self.cameras, self.config.min_person_px),
+            views=views,
         )
