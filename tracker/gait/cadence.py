@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker.gait.bouts import Bout
 from gaitwatch.tracker.gait.events import MIN_STEP_S
+from gaitwatch.tracker.gait.signal import nan_runs
 
 Array = NDArray[np.float64]
 
@@ -113,9 +114,7 @@ def crossing_cadence(
     for b in bouts:
         pieces = [(b.start, b.stop)]
         if seen is not None:
-            idx = np.flatnonzero(seen[b.start : b.stop]) + b.start
-            cuts = np.flatnonzero(np.diff(idx) > 1) + 1
-            pieces = [(int(p[0]), int(p[-1]) + 1) for p in np.split(idx, cuts) if p.size]
+            pieces = [(b.start + i, b.start + j) for i, j in nan_runs(seen[b.start : b.stop])]
         for start, stop in pieces:
             d = (np.asarray(l_foot)[start:stop] - np.asarray(r_foot)[start:stop]) @ b.forward
             t = trim_end_intervals(zero_crossings(d, MIN_STEP_S * fps))
