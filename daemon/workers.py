@@ -230,6 +230,18 @@ def unmeasurable(episode: Episode, reason: str, tracked: int) -> dict[str, Any]:
     }
 
 
+def _frame_grid(
+    times: NDArray[np.float64], fps: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """The frames' times from the first, and the uniform ``fps`` grid over them; None for the
+    grid where the times already lie on it (nothing to resample)."""
+    t = np.asarray(times, np.float64) - float(times[0])
+    grid = np.arange(0.0, t[-1] + 0.5 / fps, 1.0 / fps)
+    if grid.size == t.size and np.allclose(grid, t, atol=0.25 / fps):
+        return t, None
+    return t, grid
+
+
 def uniform_time(
     points: dict[str, NDArray[np.float64]],
     weights: NDArray[np.float64],
@@ -243,9 +255,8 @@ def uniform_time(
     interpolated linearly between tracked frames; grid instants farther than 1.5
     frame periods from any tracked frame stay NaN (a gap is not invented).
     """
-    t = np.asarray(times, np.float64) - float(times[0])
-    grid = np.arange(0.0, t[-1] + 0.5 / fps, 1.0 / fps)
-    if grid.size == t.size and np.allclose(grid, t, atol=0.25 / fps):
+    t, grid = _frame_grid(times, fps)
+    if grid is None:
         return points, weights
     tracked = np.isfinite(points["sacrum"][:, 0])
     tt = t[tracked]
@@ -269,9 +280,8 @@ def uniform_views(
 ) -> NDArray[np.float64]:
     """Per-frame camera counts taken at ``times`` on `uniform_time`'s grid: the fewer of the
     two frames around each instant (a stride one camera saw alone in part stays so)."""
-    t = np.asarray(times, np.float64) - float(times[0])
-    grid = np.arange(0.0, t[-1] + 0.5 / fps, 1.0 / fps)
-    if grid.size == t.size and np.allclose(grid, t, atol=0.25 / fps):
+    t, grid = _frame_grid(times, fps)
+    if grid is None:
         return views
     before = np.clip(np.searchsorted(t, grid, side="right") - 1, 0, t.size - 1)  # last t <= g
     after = np.clip(np.searchsorted(t, grid, side="left"), 0, t.size - 1)  # first t >= g
