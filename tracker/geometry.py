@@ -78,11 +78,16 @@ def cut_at_side(masks: list[NDArray[np.bool_]], cameras: list[Camera]) -> bool:
     """Whether every camera that sees the person sees the silhouette reach its image's left
     or right edge: the body is partly out of view sideways (walking in or out of it)."""
     seen = [
-        (box[0] <= 1 or box[2] >= cam.size[0] - 2)
+        reaches_side(box, cam.size)
         for mask, cam in zip(masks, cameras, strict=True)
         if (box := mask_box(mask)) is not None
     ]
     return bool(seen) and all(seen)
+
+
+def reaches_side(box: tuple[int, int, int, int], size: tuple[int, int]) -> bool:
+    """Whether a silhouette's (x0, y0, x1, y1) box reaches the image's left or right edge."""
+    return box[0] <= 1 or box[2] >= size[0] - 2
 
 
 def whole_views(masks: list[NDArray[np.bool_]], cameras: list[Camera], min_px: int) -> int:
@@ -94,7 +99,7 @@ def whole_views(masks: list[NDArray[np.bool_]], cameras: list[Camera], min_px: i
         box = mask_box(mask)
         if box is None or int(mask.sum()) < min_px:
             continue
-        n += not (box[0] <= 1 or box[2] >= cam.size[0] - 2)
+        n += not reaches_side(box, cam.size)
     return n
 
 
