@@ -32,7 +32,7 @@ Recommended use::
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -452,6 +452,6 @@ def _undistorted(ends: wc.Outlines, K: Array, dist: Array) -> wc.Outlines:
         return q.reshape(-1, 2)
 
     heads = None if ends.heads is None else und(ends.heads)
-    return wc.Outlines([und(hh) for hh in ends.hulls], und(ends.centroids), ends.frames,
-                       ends.cut_top, ends.cut_bottom, ends.cut_side, ends.seen, ends.walks,
-                       heads)  # fmt: skip
+    return replace(
+        ends, hulls=[und(hh) for hh in ends.hulls], centroids=und(ends.centroids), heads=heads
+    )
