@@ -10,7 +10,7 @@ could choose S itself.
 
     .venv/bin/python scripts/leg_proportions.py --table
     .venv/bin/python scripts/leg_proportions.py --trial motion_capture_walk.trc --setup two \\
-        --seed 6 --scale 0.95
+        --seed 6 --scale 0.95 [--target-px 192]
 """
 
 from __future__ import annotations
@@ -71,6 +71,9 @@ def main() -> int:
     ap.add_argument("--setup", default="two")
     ap.add_argument("--seed", type=int, default=6)
     ap.add_argument("--scale", type=float, default=1.0)
+    ap.add_argument(
+        "--target-px", type=float, default=None, help="the working resolution (default: shipped)"
+    )
     args = ap.parse_args()
     if args.table:
         print("model: thigh 0.245 H, shank 0.246 H")
@@ -79,7 +82,8 @@ def main() -> int:
         return 0
     scale_legs(args.scale)
     run = harness.Run(args.trial, args.variant, args.setup, args.seed)
-    row = harness.evaluate(run, TrackerConfig(), 2.0)
+    config = TrackerConfig() if args.target_px is None else TrackerConfig(target_px=args.target_px)
+    row = harness.evaluate(run, config, 2.0)
     print(json.dumps({"scale": args.scale, **row}))
     return 0
 
