@@ -219,6 +219,11 @@ class WalkerCalibration:
         "given", "estimated", or "assumed" (a typical phone's field of view, the feet cut).
     detail : str
         How the body model found the height (the feet cut), in words; "" otherwise.
+    sigma_shared : dict[str, float]
+        The part of ``sigma`` (same keys) that every walk seen by this camera shares, so that
+        combining walks does not shrink it (`gaitwatch.tracker.walker_cut.combine_walks`):
+        the body model's edge, the stated height, an assumed focal length, the lean; empty
+        for the head-foot lines (their walks are pooled, not combined).
     """
 
     camera: Camera | None
@@ -237,6 +242,7 @@ class WalkerCalibration:
     method: str = "head-foot lines"
     focal_source: str = ""
     detail: str = ""
+    sigma_shared: dict[str, float] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------- silhouette ends

@@ -184,6 +184,9 @@ def fit_verticals(
     sigma = {
         "pitch_deg": float(np.hypot(np.std(b[:, 0], ddof=1), model_sd(model_p))),
         "roll_deg": float(np.hypot(np.std(b[:, 1], ddof=1), model_sd(model_r))),
+        # the focal length's and the lean's shares: the same for every walk of one camera
+        "pitch_model_deg": model_sd(model_p),
+        "roll_model_deg": model_sd(model_r),
     }
     return pitch, roll, head, foot, sigma
 
@@ -404,6 +407,10 @@ def calibrate_cut_walker(
         EDGE_MODEL_M,  # what lies below the edge
     )
     sigma_h = float(np.sqrt(np.sum(np.square(shares))))
+    # what another walk of the same camera and person would not average away: the pitch's
+    # model share (focal length, lean), the stated height, the edge
+    shared_h = float(np.sqrt(np.sum(np.square(
+        (curve.depth * np.radians(sig["pitch_model_deg"]), shares[2], shares[3])))))  # fmt: skip
     cam, angle = wc._floor_frame(f, c, R, cam_h, curve.bases, (w, h), dvec, name, table)
     tilt, rolld = wc.pose_angles(cam)
     if source == "assumed":
@@ -441,6 +448,12 @@ def calibrate_cut_walker(
         method="body model",
         focal_source=source,
         detail=detail,
+        sigma_shared={
+            "height_m": shared_h,
+            "pitch_deg": sig["pitch_model_deg"],
+            "roll_deg": sig["roll_model_deg"],
+            "focal_px": f * focal_rel,
+        },
     )
 
 
@@ -454,4 +467,93 @@ def _undistorted(ends: wc.Outlines, K: Array, dist: Array) -> wc.Outlines:
     heads = None if ends.heads is None else und(ends.heads)
     return replace(
         ends, hulls=[und(hh) for hh in ends.hulls], centroids=und(ends.centroids), heads=heads
+    )
+
+
+#: A walk's own (unshared) share of a sigma is taken as at least this fraction of it, so that
+#: no walk's weight in `combine_walks` is unbounded.
+MIN_OWN_SHARE = 0.1
+
+
+def angles_rotation(tilt_deg: float, roll_deg: float) -> Array:
+    """The world -> camera rotation (`walker_calibration.rotation`, looking along +y) of the
+    camera whose `walker_calibration.pose_angles` are ``tilt_deg`` and ``roll_deg``."""
+    p = np.radians(tilt_deg)
+    r = np.arcsin(np.clip(np.sin(np.radians(roll_deg)) / max(np.cos(p), 1e-9), -1.0, 1.0))
+    return wc.rotation(float(p), float(r))
+
+
+def combine_walks(walks: Sequence[wc.WalkerCalibration]) -> wc.WalkerCalibration:
+    """One camera from the body-model calibrations (`calibrate_cut_walker`) of several walks it
+    saw, as the daemon refines a camera whose image cuts the feet.
+
+    For each of the camera's height, tilt and roll, with q_i a walk's value, sigma_i its sigma
+    and s_i its shared share (`WalkerCalibration.sigma_shared`: what every walk of the camera
+    has in common, which no number of walks averages away)::
+
+        r_i^2 = max(sigma_i^2 - s_i^2, (MIN_OWN_SHARE sigma_i)^2)     # the walk's own
+        w_i = 1 / r_i^2,  q = sum w_i q_i / sum w_i
+        sigma^2 = B / sum w_i + sum w_i s_i^2 / sum w_i,  B = max(1, chi^2 / (k - 1))
+
+    B (Birge's ratio) widens the result when the walks disagree more than their own sigmas
+    say. The camera is the tightest walk's (its floor frame: x along that walk), moved to the
+    combined height, tilt and roll. ValueError for no walks, a refused one, or walks of
+    different image sizes or focal lengths.
+    """
+    if not walks:
+        raise ValueError("no walks to combine")
+    if any(w.camera is None for w in walks):
+        raise ValueError("combine only walks that calibrated (camera not None)")
+    ref = min(walks, key=lambda w: w.sigma["height_m"])
+    assert ref.camera is not None
+    for w in walks:
+        assert w.camera is not None
+        if w.camera.size != ref.camera.size or abs(w.focal_px - ref.focal_px) > 1e-6:
+            raise ValueError(
+                f"walks of different cameras: {w.camera.size} at {w.focal_px:.1f} px against "
+                f"{ref.camera.size} at {ref.focal_px:.1f} px"
+            )
+    k = len(walks)
+    out: dict[str, float] = {}
+    sig: dict[str, float] = {}
+    shared: dict[str, float] = {}
+    for key, attr in (("height_m", "height_m"), ("pitch_deg", "pitch_deg"),
+                      ("roll_deg", "roll_deg")):  # fmt: skip
+        q = np.array([getattr(w, attr) for w in walks], np.float64)
+        tot = np.array([w.sigma[key] for w in walks], np.float64)
+        s = np.minimum(np.array([w.sigma_shared.get(key, 0.0) for w in walks]), tot)
+        own2 = np.maximum(tot**2 - s**2, (MIN_OWN_SHARE * tot) ** 2)
+        wt = 1.0 / own2
+        mean = float(np.sum(wt * q) / np.sum(wt))
+        birge = max(1.0, float(np.sum(wt * (q - mean) ** 2)) / (k - 1)) if k > 1 else 1.0
+        s2 = float(np.sum(wt * s**2) / np.sum(wt))
+        out[key] = mean
+        sig[key] = float(np.sqrt(birge / np.sum(wt) + s2))
+        shared[key] = float(np.sqrt(s2))
+    sig["focal_px"] = ref.sigma["focal_px"]
+    shared["focal_px"] = ref.sigma_shared.get("focal_px", ref.sigma["focal_px"])
+    # R_ref = rotation(tilt_ref, roll_ref) Rw^T: Rw^T (about the vertical) is the walk's frame
+    Rw_T = angles_rotation(ref.pitch_deg, ref.roll_deg).T @ ref.camera.R
+    R = angles_rotation(out["pitch_deg"], out["roll_deg"]) @ Rw_T
+    C = np.array(ref.camera.center, np.float64)
+    C[2] = out["height_m"]
+    c = ref.camera
+    cam = Camera(c.name, c.size, c.K, c.dist, cv2.Rodrigues(R)[0].ravel(), -R @ C, c.table)
+    tilt, roll = wc.pose_angles(cam)
+    each = " / ".join(f"{w.height_m:.2f}" for w in walks)
+    detail = (
+        f"{k} walks with the feet cut, combined by their own sigmas: camera heights {each} m, "
+        f"tilts {' / '.join(f'{w.pitch_deg:.1f}' for w in walks)} degrees; the tightest walk: "
+        f"{ref.detail}"
+    ) if k > 1 else ref.detail  # fmt: skip
+    return replace(
+        ref,
+        camera=cam,
+        height_m=float(cam.center[2]),
+        pitch_deg=tilt,
+        roll_deg=roll,
+        sigma=sig,
+        sigma_shared=shared,
+        frames_used=sum(w.frames_used for w in walks),
+        detail=detail,
     )
