@@ -142,6 +142,14 @@ class CameraCalibration(BaseModel):
     tilt_deg: float | None = Field(default=None, description="below the horizontal")
     roll_deg: float | None = None
     sigma: CalibrationSigma | None = None
+    method: Literal["head-foot lines", "body model"] | None = Field(
+        default=None,
+        description="a walker's: head-foot lines (the feet in view), or body model (the feet "
+        "cut by the image: the height from the tracker's fit)",
+    )
+    focal_source: Literal["given", "estimated", "assumed"] | None = Field(
+        default=None, description="a walker's focal length: given, estimated, or assumed"
+    )
     reason: str | None = Field(default=None, description="why the last walk did not calibrate")
 
 

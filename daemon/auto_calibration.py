@@ -12,19 +12,31 @@ person's ``[person] height_m`` as the yardstick). Until then:
   only, in memory) on a thread of their own; a walk that cannot calibrate
   (cut, too short, straight at the camera) is left out with its reason; the
   usable ones are pooled (`walker_calibration.pool_outlines`);
+- a walk whose feet the image cuts (a phone on a shelf: no floor point) is
+  calibrated alone by the body model (`walker_cut.calibrate_cut_walker`: the
+  verticals from the head-axis lines, the height from the `Tracker`'s fit over
+  a grid of camera heights) in a process of its own (spawned for the walk: the
+  tracker's minute of CPU stays out of the capture's process; the episode's
+  bit-packed silhouettes go to it through a pipe, in memory, and only numbers
+  come back); such walks' cameras are combined (`walker_cut.combine_walks`:
+  weighted by each walk's own sigma, the part all walks share kept);
 - an episode stored before the camera is calibrated gets status
   ``unmeasurable`` and the reason ``camera not yet calibrated (calibrating
   from walkers: k of n episodes)``, never a made-up number. The walk that
   completes the calibration is measured with it.
 
-Once ``[walker_calibration] min_episodes`` usable walks pool to a calibration
-as tight as `analyze` asks of one (`MAX_SIGMA_HEIGHT_M`, `MAX_SIGMA_ANGLE_DEG`),
+Once ``[walker_calibration] min_episodes`` usable walks pool (or, the feet
+cut, combine) to a calibration as tight as `analyze` asks of one
+(`MAX_SIGMA_HEIGHT_M`, `MAX_SIGMA_ANGLE_DEG`),
 it is written atomically (temporary file, then rename; numbers only) to
 ``walker-calibration-NAME.toml`` beside the database, in the spec's
 calibration TOML with a ``[metadata]`` table (episodes used, uncertainty),
 logged in words, given to the workers and to the detector, and shown in
-``/health``. Later walks refine it (the pool recomputed) up to
-``max_episodes``. A restart reuses the stored file; its pool is not stored
+``/health`` with the method that made it (head-foot lines, or the body model
+with the feet cut) and whether the focal length was given or assumed. Later
+walks refine it (the pool recomputed, the cut walks combined again) up to
+``max_episodes``; where both kinds of walk calibrate, the tighter camera
+height is used. A restart reuses the stored file; its pool is not stored
 (only the camera is), so after a restart new walks replace it once they
 outnumber the walks it was made from. A calibration file named in the config
 (a board calibration) always wins over the walker's.
@@ -33,8 +45,10 @@ outnumber the walks it was made from. A calibration file named in the config
 from __future__ import annotations
 
 import logging
+import multiprocessing as mp
 import queue
 import threading
+import time
 import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -50,6 +64,7 @@ from gaitwatch.daemon.config import CameraConfig, DaemonConfig
 from gaitwatch.daemon.episodes import Episode
 from gaitwatch.daemon.workers import EpisodeResult, result_for
 from gaitwatch.storage.models import REASON_MAX
+from gaitwatch.tracker import walker_cut
 from gaitwatch.tracker.camera import CalibrationError, Camera, parse_calibration
 from gaitwatch.tracker.walker_calibration import (
     Outlines,
@@ -67,6 +82,13 @@ logger = logging.getLogger(__name__)
 #: height (a person 0.31-0.91 of it then reads 0.9-2.6 m tall, the detector's range).
 STAND_IN_PERSON_FRACTION = 0.6
 CALIBRATED_BY = "gaitwatch daemon (walker)"
+#: Frames the body model fits at each camera height for a walk whose feet the image cuts
+#: (`walker_cut.TRACK_FRAMES`, as `analyze` does); read when a walk is calibrated.
+CUT_TRACK_FRAMES = walker_cut.TRACK_FRAMES
+
+
+class Interrupted(Exception):
+    """The daemon stopped while a walk was being calibrated from."""
 
 
 def state_file(database: Path, name: str) -> Path:
@@ -121,6 +143,7 @@ class CameraState:
     result: WalkerCalibration | None = None
     stored: dict[str, Any] = field(default_factory=dict)  # [metadata] of a stored file
     pool: list[Outlines] = field(default_factory=list)  # this run's usable walks
+    cuts: list[WalkerCalibration] = field(default_factory=list)  # this run's feet-cut walks
     reason: str | None = None  # why the last walk did not calibrate (or refine)
     metres_per_px: float | None = None  # the stand-in's scale, from the walks seen
     stand_in: StandIn | None = None  # the detector's camera until calibrated
@@ -144,6 +167,7 @@ class AutoCalibration:
         self.height_m = config.person.height_m
         self.min_episodes = config.walker_calibration.min_episodes
         self.max_episodes = config.walker_calibration.max_episodes
+        self.timeout_s = config.workers.episode_timeout_s  # a walk calibrated longer: given up
         self.states = [self._initial(i, c, cam) for i, (c, cam) in
                        enumerate(zip(config.cameras, cameras, strict=True))]  # fmt: skip
         # each walk with whether the daemon measures it (decided once, when it was taken)
@@ -263,7 +287,8 @@ class AutoCalibration:
         s = self.states[0]  # a walker calibration is for a lone camera (config.walker_problems)
         if s.config.calibration is not None:
             return False
-        refining = s.source == "walker" and max(s.episodes_used, len(s.pool)) < self.max_episodes
+        seen = max(s.episodes_used, len(s.pool), len(s.cuts))
+        refining = s.source == "walker" and seen < self.max_episodes
         measured = s.calibrated  # read once: the calibration thread may calibrate it meanwhile
         if measured and not refining:
             return False
@@ -292,6 +317,8 @@ class AutoCalibration:
             "tilt_deg": None,
             "roll_deg": None,
             "sigma": None,
+            "method": None,
+            "focal_source": None,
             "reason": s.reason,
         }
         if s.calibrated:
@@ -300,6 +327,11 @@ class AutoCalibration:
                        tilt_deg=round(tilt, 3), roll_deg=round(roll, 3))  # fmt: skip
         if s.source == "walker":
             out["sigma"] = _sigma(s.result, s.stored)
+            # how it was made: "head-foot lines", or "body model" (the feet cut); the focal
+            # length "given", "estimated" or "assumed" (a phone's view)
+            for key in ("method", "focal_source"):
+                value = getattr(s.result, key) if s.result is not None else s.stored.get(key)
+                out[key] = value or None  # a file stored before these were kept: unknown
         return out
 
     def problems(self) -> list[str]:
@@ -313,8 +345,8 @@ class AutoCalibration:
 
     def _pending_reason(self, s: CameraState) -> str:
         return (
-            f"camera not yet calibrated (calibrating from walkers: {len(s.pool)} of "
-            f"{self.min_episodes} episodes)"
+            f"camera not yet calibrated (calibrating from walkers: "
+            f"{max(len(s.pool), len(s.cuts))} of {self.min_episodes} episodes)"
         )
 
     # -- the calibration thread --------------------------------------------------------------
@@ -347,6 +379,10 @@ class AutoCalibration:
                 continue
             try:
                 self._episode(ep, measured)
+            except Interrupted as exc:
+                logger.info("walker calibration of episode %d: %s", ep.id, exc)
+                if not measured and self._put is not None:
+                    self._put(result_for(ep, "interrupted", str(exc)))
             except Exception:  # one bad walk must not end the calibration of the others
                 logger.exception("walker calibration of episode %d failed", ep.id)
                 if not measured and self._put is not None:
@@ -364,13 +400,16 @@ class AutoCalibration:
             rows = [float(np.ptp(h[:, 1])) for h in outlines.hulls]
             s.metres_per_px = self.height_m / float(np.median(rows))
         alone = self._calibrate(outlines, size, s)
-        if alone.refusal is not None:
-            s.reason = f"episode {ep.id}: {alone.refusal}"
-            logger.info("camera %s: walk of episode %d does not calibrate it: %s",
-                        s.config.name, ep.id, alone.refusal)  # fmt: skip
-        else:
+        refusal = alone.refusal
+        if refusal is None:
             s.pool.append(outlines)
             self._pooled(s, size)
+        elif alone.feet_cut:  # no floor point: the body model's fit gives the height
+            refusal = self._cut(ep, s)
+        else:
+            s.reason = f"episode {ep.id}: {refusal}"
+            logger.info("camera %s: walk of episode %d does not calibrate it: %s",
+                        s.config.name, ep.id, refusal)  # fmt: skip
         if was:
             return  # the daemon measures it already
         assert self._put is not None and self._submit is not None
@@ -378,8 +417,8 @@ class AutoCalibration:
             self._submit(ep)  # the walk that completed the calibration is measured with it
         else:
             reason = self._pending_reason(s)
-            if s.reason and alone.refusal is not None:
-                reason += f"; this walk: {alone.refusal}"
+            if s.reason and refusal is not None:
+                reason += f"; this walk: {refusal}"
             if len(reason) > REASON_MAX:  # the column's limit; the whole reason is in /health
                 reason = reason[: REASON_MAX - 3] + "..."
             self._put(result_for(ep, "unmeasurable", reason))
@@ -413,6 +452,70 @@ class AutoCalibration:
             if k >= self.max_episodes:
                 s.pool.pop(0)  # keep the latest walks: the room may have changed
             return
+        self._adopt(s, res, k)
+
+    def _cut(self, ep: Episode, s: CameraState) -> str | None:
+        """Calibrate from a walk whose feet the image cuts (the body model, in a process of its
+        own); None when it did, else why not (also the state's reason, and logged)."""
+        c = s.config
+        args = (ep, self.height_m, c.focal_px, c.hfov_deg, c.name, CUT_TRACK_FRAMES)
+        started = time.monotonic()
+        res: WalkerCalibration = self._in_process(cut_walk_calibration, args)
+        took = time.monotonic() - started
+        if res.refusal is not None or res.camera is None:
+            # the daemon's way to give a calibration is the config, not analyze's --calib
+            why = str(res.refusal).replace("give --calib", "name it in [[cameras]] calibration")
+            refusal = f"feet cut (body model): {why}"
+            s.reason = f"episode {ep.id}: {refusal}"
+            logger.info(
+                "camera %s: walk of episode %d does not calibrate it (body model, %.0f s): %s",
+                c.name, ep.id, took, res.refusal,
+            )  # fmt: skip
+            return refusal
+        s.cuts.append(res)
+        if len(s.cuts) > self.max_episodes:
+            s.cuts.pop(0)  # keep the latest walks: the room may have changed
+        logger.info(
+            "camera %s: walk of episode %d, its feet cut, calibrates it alone (body model, "
+            "%.0f s): %s", c.name, ep.id, took, _describe(res),
+        )  # fmt: skip
+        self._combined(s)
+        return None
+
+    def _combined(self, s: CameraState) -> None:
+        """Combine the feet-cut walks' cameras; use it when enough walks make it tight enough."""
+        k = len(s.cuts)
+        if k < self.min_episodes or (s.source == "walker" and s.result is None
+                                     and k <= s.episodes_used):  # fmt: skip
+            return  # too few yet, or fewer than the stored calibration was made from
+        res = walker_cut.combine_walks(s.cuts)
+        loose = res.sigma["height_m"] > MAX_SIGMA_HEIGHT_M
+        loose = loose or max(res.sigma["pitch_deg"], res.sigma["roll_deg"]) > MAX_SIGMA_ANGLE_DEG
+        if loose:
+            heights = " / ".join(f"{w.height_m:.2f}" for w in s.cuts)
+            s.reason = (
+                f"the {k} walks with the feet cut calibrate it too loosely to measure gait "
+                f"(camera {heights} m, combined +-{100 * res.sigma['height_m']:.1f} cm, "
+                f"+-{res.sigma['pitch_deg']:.1f} degrees; wanted within "
+                f"{100 * MAX_SIGMA_HEIGHT_M:.0f} cm and {MAX_SIGMA_ANGLE_DEG:g} degrees): aim "
+                "the camera so the feet are in view, or calibrate it (gaitwatch calibrate board)"
+            )
+            logger.warning("camera %s: %s", s.config.name, s.reason)
+            return
+        self._adopt(s, res, k)
+
+    def _adopt(self, s: CameraState, res: WalkerCalibration, k: int) -> None:
+        """Store and use ``res`` (from ``k`` walks), unless the camera's calibration by the
+        other method (feet visible / feet cut) has the tighter camera height."""
+        cur = s.result
+        if cur is not None and cur.method != res.method:
+            if cur.sigma["height_m"] <= res.sigma["height_m"]:
+                logger.info(
+                    "camera %s: the calibration by %s (+-%.1f cm) is kept over the one by %s "
+                    "from %d walk(s) (+-%.1f cm)", s.config.name, cur.method,
+                    100 * cur.sigma["height_m"], res.method, k, 100 * res.sigma["height_m"],
+                )  # fmt: skip
+                return
         first = not s.calibrated
         path = state_file(self.config.storage.database, s.config.name)
         self._save(path, res, k)
@@ -420,9 +523,48 @@ class AutoCalibration:
         s.reason = None
         self._use()
         logger.info(
-            "camera %s %s from %d walk(s): %s; stored in %s", s.config.name,
-            "calibrated" if first else "calibration refined", k, _describe(res), path,
+            "camera %s %s from %d walk(s) (%s): %s; stored in %s", s.config.name,
+            "calibrated" if first else "calibration refined", k, _method(res), _describe(res),
+            path,
         )  # fmt: skip
+
+    def _in_process(self, fn: Callable[..., Any], args: tuple[Any, ...]) -> Any:
+        """``fn(*args)`` in a spawned process (`_child_main`); Interrupted when the daemon
+        stops meanwhile (the process is ended), RuntimeError when it dies, fails or takes
+        longer than ``[workers] episode_timeout_s``."""
+        ctx = mp.get_context("spawn")
+        recv, send = ctx.Pipe(duplex=False)
+        proc = ctx.Process(target=_child_main, args=(send, fn, args),
+                           name="walker-calibration", daemon=True)  # fmt: skip
+        proc.start()
+        send.close()  # the child's end: EOF here once it is gone
+        deadline = time.monotonic() + self.timeout_s
+        try:
+            while not recv.poll(0.5):
+                if self._stop.is_set():
+                    raise Interrupted("the daemon stopped before the walk was calibrated from")
+                if not proc.is_alive():
+                    raise RuntimeError(f"the calibration process ended (exit code {proc.exitcode})")
+                if time.monotonic() > deadline:
+                    raise RuntimeError(
+                        f"the walk's calibration took longer than {self.timeout_s:g} s "
+                        "([workers] episode_timeout_s)"
+                    )
+            try:
+                status, value = recv.recv()
+            except EOFError:
+                raise RuntimeError(
+                    f"the calibration process ended (exit code {proc.exitcode})"
+                ) from None
+        finally:
+            recv.close()
+            proc.join(timeout=5.0)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join(timeout=5.0)
+        if status != "ok":
+            raise RuntimeError(f"the calibration process failed: {value}")
+        return value
 
     def _use(self) -> None:
         assert self._set_cameras is not None
@@ -442,6 +584,53 @@ class AutoCalibration:
             _describe(res),
         ]
         calibfile.save(path, [res.camera], comments=comments, meta=meta)  # temp file + rename
+
+
+def cut_walk_calibration(
+    ep: Episode,
+    height_m: float,
+    focal_px: float | None,
+    hfov_deg: float | None,
+    name: str,
+    track_frames: int,
+) -> WalkerCalibration:
+    """`walker_cut.calibrate_cut_walker` on an episode's first camera (run in the calibration
+    process: its silhouettes unpacked one at a time, in memory)."""
+    return walker_cut.calibrate_cut_walker(
+        lambda: (ep.unpack(i)[0] for i in range(ep.frames)), ep.sizes[0], height_m,
+        fps=ep.fps, focal_px=focal_px, hfov_deg=hfov_deg, name=name, track_frames=track_frames,
+    )  # fmt: skip
+
+
+def _child_main(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:
+    """The calibration process: ``fn(*args)`` sent back as ("ok", value) or ("error", why);
+    it exits at once should the daemon's process be gone."""
+    import os
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the daemon decides when it stops
+    parent = mp.parent_process()
+    if parent is not None:
+
+        def _exit_with_parent(sentinel: int = parent.sentinel) -> None:
+            from multiprocessing.connection import wait
+
+            wait([sentinel])
+            os._exit(1)
+
+        threading.Thread(target=_exit_with_parent, name="parent-watch", daemon=True).start()
+    try:
+        conn.send(("ok", fn(*args)))
+    except Exception as exc:  # reported to the daemon, which logs it with the walk
+        conn.send(("error", f"{type(exc).__name__}: {exc}"[:400]))
+    finally:
+        conn.close()
+
+
+def _method(res: WalkerCalibration) -> str:
+    """How a walker calibration was made, in words (the log's)."""
+    how = "the feet cut: body model" if res.method == "body model" else "head-foot lines"
+    return f"{how}, focal length {res.focal_source or 'estimated'}"
 
 
 def _describe(res: WalkerCalibration) -> str:

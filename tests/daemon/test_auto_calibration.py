@@ -10,6 +10,7 @@ walk that cannot calibrate leaves the camera uncalibrated with the reason.
 from __future__ import annotations
 
 import sqlite3
+import time
 import tomllib
 from pathlib import Path
 
@@ -20,11 +21,13 @@ import pytest
 from gaitwatch.daemon.app import Daemon
 from gaitwatch.daemon.auto_calibration import StandIn, state_file
 from gaitwatch.daemon.config import ConfigError, load_config, parse_config
+from gaitwatch.daemon.episodes import Episode
 from gaitwatch.daemon.scene_files import write_video
 from gaitwatch.synth.normative_walk import simulate_walk
 from gaitwatch.synth.scene import render_scene
 from gaitwatch.synth.scene_setups import look_at
 from gaitwatch.tracker.camera import Camera, parse_calibration
+from gaitwatch.tracker.packed_mask import pack_mask
 from gaitwatch.tracker.walker_calibration import pose_angles
 
 SIZE = (320, 240)
@@ -45,25 +48,27 @@ def oblique_camera() -> Camera:
                    name="hallway")  # fmt: skip
 
 
-def write_walks(path: Path, cam: Camera, headings: list[float], seed: int) -> None:
+def write_walks(path: Path, cam: Camera, headings: list[float], seed: int,
+                fps: float = FPS) -> None:  # fmt: skip
     """One video: 1.5 s of empty room, then per heading (degrees) a 4.5 s walk across the
     walkway's centre and 1 s of empty room, in one unchanging room."""
     rng = np.random.default_rng(seed)
     frames, background = [], None
+    lead = round(1.5 * fps), round(1.0 * fps)
     for k, heading in enumerate(headings):
         h = np.radians(heading)
         walk = simulate_walk(
-            4.5, FPS, speed_mps=1.2, heading_rad=h, rng=rng,
+            4.5, fps, speed_mps=1.2, heading_rad=h, rng=rng,
             start_xy=(-2.7 * np.cos(h), -2.7 * np.sin(h)),
         )  # fmt: skip
         scene = render_scene(walk.points, [cam], rng=rng, background=background,
-                             lead_in_frames=30 if k == 0 else 20)  # fmt: skip
+                             lead_in_frames=lead[0] if k == 0 else lead[1])  # fmt: skip
         background = scene.backgrounds
         frames.append(scene.frames[0])
     tail = render_scene({n: p[:1] * np.nan for n, p in walk.points.items()}, [cam], rng=rng,
-                        background=background, lead_in_frames=20)  # fmt: skip
+                        background=background, lead_in_frames=lead[1])  # fmt: skip
     frames.append(tail.frames[0])
-    write_video(path, np.concatenate(frames), FPS)
+    write_video(path, np.concatenate(frames), fps)
 
 
 @pytest.fixture(scope="module")
@@ -247,3 +252,126 @@ def test_several_cameras_each_need_a_calibration_file() -> None:
     assert msg.startswith("cameras[1].calibration: missing (required with several cameras)")
     cfg = parse_config(_doc(hfov_deg=60.0))  # a lone camera: fine, with its field of view
     assert cfg.cameras[0].calibration is None and cfg.walker_calibration.min_episodes == 2
+
+
+# -- a camera that cuts the walker's feet (a phone on a shelf) --------------------------------
+
+CUT_SIZE = (320, 180)  # 16:9, as a phone films
+CUT_FOCAL = 250.0
+CUT_FPS = 15.0
+CUT_H = 1.2
+
+
+def shelf_camera(distance_m: float = 3.1, cam_h: float = CUT_H, tilt_deg: float = 0.0) -> Camera:
+    """A level phone 1.2 m up, 3.1 m from the walkway, square-on: the walker's feet just
+    below the image's bottom edge (4 % of them), the head in view."""
+    pos = np.array([0.0, -distance_m, cam_h])
+    target = pos + np.array([0.0, 1.0, -np.tan(np.radians(tilt_deg))])
+    return look_at(pos, target, size=CUT_SIZE, focal_px=CUT_FOCAL, dist=(0.0, 0.0, 0.0, 0.0),
+                   name="shelf")  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def cut_walks(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("cut_walks")
+    write_walks(d / "two.mp4", shelf_camera(), [0.0, 180.0], seed=3, fps=CUT_FPS)
+    return d
+
+
+@pytest.fixture
+def quick_cut(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The body model fits 16 frames at each camera height, not 30: the suite stays fast."""
+    from gaitwatch.daemon import auto_calibration
+
+    monkeypatch.setattr(auto_calibration, "CUT_TRACK_FRAMES", 16)
+
+
+@pytest.mark.slow
+def test_walks_with_the_feet_cut_calibrate_the_camera_by_the_body_model(
+    cut_walks: Path, tmp_path: Path, quick_cut: None
+) -> None:
+    # the shelf's walks cut the feet: the head-foot lines refuse each, the body model's fit
+    # (in a process of its own) calibrates it; one walk is enough here, the second refines it
+    cfg = _config(tmp_path, cut_walks / "two.mp4", camera=f"focal_px = {CUT_FOCAL}",
+                  extra="").read_text().replace("min_episodes = 2", "min_episodes = 1")  # fmt: skip
+    (tmp_path / "config.toml").write_text(cfg)
+    health = _run(tmp_path / "config.toml")
+    rows = _episodes(tmp_path / "state" / "gaitwatch.db")
+    assert [r[1] for r in rows] == ["measured", "measured"], rows
+    assert all(0.7 < r[3] < 1.7 for r in rows), rows  # the walker goes at 1.2 m/s
+    stored = state_file(tmp_path / "state" / "gaitwatch.db", "hallway")
+    doc = tomllib.loads(stored.read_text())
+    (got,) = parse_calibration(doc)
+    meta = doc["metadata"]
+    assert meta["episodes_used"] == 2 and meta["method"] == "body model"
+    assert meta["focal_source"] == "given" and got.K[0, 0] == pytest.approx(CUT_FOCAL)
+    # the camera within 6 cm and 1.5 degrees, the error within 2 sigma
+    assert abs(got.center[2] - CUT_H) < 0.06, got.center
+    assert abs(got.center[2] - CUT_H) < 2 * meta["camera_height_sigma_m"] + 0.01
+    tilt, roll = pose_angles(got)
+    assert abs(tilt) < 1.5 and abs(roll) < 1.5
+    assert 2.6 < abs(got.center[1]) < 3.6  # about 3.1 m from the walked line
+    # numbers only beside the database: the calibration, no image, no temporary file left
+    assert {p.name for p in stored.parent.iterdir()} <= {
+        "gaitwatch.db", "gaitwatch.db-wal", "gaitwatch.db-shm", "api-token", stored.name,
+    }  # fmt: skip
+    c = health["cameras"][0]["calibration"]
+    assert c["source"] == "walker" and c["state"] == "calibrated" and c["episodes_used"] == 2
+    assert c["method"] == "body model" and c["focal_source"] == "given"
+    assert c["camera_height_m"] == pytest.approx(got.center[2], abs=1e-3)
+    assert 0.0 < c["sigma"]["height_m"] < 0.12 and c["reason"] is None
+    assert health["status"] == "ok", health["problems"]
+
+    # the operator's calibration file replaces the walker's
+    board = tmp_path / "board.toml"
+    board.write_text(stored.read_text().split("[metadata]")[0])
+    cfg = load_config(_config(tmp_path, cut_walks / "two.mp4", camera=f'calibration = "{board}"'))
+    c = Daemon(cfg).calibration.health(0)
+    assert c["source"] == "board" and c["file"] == str(board) and c["method"] is None
+
+
+def short_cut_episode() -> Episode:
+    """A walk of 1.2 s through the middle of the shelf's view (0.5 m, the feet cut): long
+    enough to read, too short across the view to calibrate; the renderer's own masks."""
+    rng = np.random.default_rng(4)
+    cam = shelf_camera()
+    walk = simulate_walk(1.2, CUT_FPS, speed_mps=0.45, rng=rng, start_xy=(-0.25, 0.0))
+    scene = render_scene(walk.points, [cam], rng=rng, lead_in_frames=0)
+    masks = [[pack_mask(m)] for m in scene.masks[0]]
+    times = np.arange(len(masks)) / CUT_FPS
+    return Episode(["hallway"], [CUT_SIZE], times, masks, "stopped", id=7)
+
+
+@pytest.mark.slow
+def test_a_walk_with_the_feet_cut_that_cannot_calibrate_is_refused_with_the_reason(
+    tmp_path: Path,
+) -> None:
+    # the feet cut, and the walker crosses too little of the view: the body model's path (in
+    # its own process) refuses it; the camera stays uncalibrated, the walk is stored
+    # unmeasurable with the reason, which /health shows; nothing is written
+    ep = short_cut_episode()
+    auto = Daemon(load_config(_config(tmp_path, tmp_path / "none.mp4",
+                                      camera=f"focal_px = {CUT_FOCAL}"))).calibration  # fmt: skip
+    results: list = []
+    auto.start(put=results.append, submit=results.append, set_cameras=results.append)
+    try:
+        assert auto.take(ep)  # the calibration takes it: the camera is not calibrated
+        deadline = time.monotonic() + 120
+        while auto.busy() and time.monotonic() < deadline:
+            time.sleep(0.1)  # the calibration process is started and asked: wait for it
+        assert not auto.busy()
+    finally:
+        auto.stop()
+    (res,) = results
+    assert res.episode_id == 7 and res.status == "unmeasurable"
+    assert res.reason.startswith(
+        "camera not yet calibrated (calibrating from walkers: 0 of 2 episodes); this walk: "
+        "feet cut (body model): the walk is too short, or straight at the camera"
+    ), res.reason
+    c = auto.health(0)
+    assert c["source"] is None and c["state"] == "calibrating" and c["episodes_used"] == 0
+    assert c["reason"].startswith("episode 7: feet cut (body model): the walk is too short")
+    assert "walk the whole way across the view" in c["reason"] and c["method"] is None
+    (problem,) = auto.problems()
+    assert "not yet calibrated" in problem and "too short" in problem
+    assert not state_file(tmp_path / "state" / "gaitwatch.db", "hallway").exists()
