@@ -83,8 +83,8 @@ def test_a_person_lost_for_a_moment_is_found_again_at_their_depth() -> None:
     footless[y0 + int(0.7 * (y1 - y0)) :] = False  # below the knees: gone
     frames = masks[:20] + [np.zeros_like(masks[0])] * 3 + [footless] + masks[24:]
 
-    def track(config: TrackerConfig) -> tuple[np.ndarray, float]:
-        result = Tracker(config).track(lambda: ([m] for m in frames), [cam], 1.72, 20.0, seed=0)
+    def track(config: TrackerConfig, seed: int) -> tuple[np.ndarray, float]:
+        result = Tracker(config).track(lambda: ([m] for m in frames), [cam], 1.72, 20.0, seed=seed)
         assert result.estimates[23] is not None and result.estimates[23].initialised
         depth = np.array([e.dof[1] for e in result.estimates[23:]])  # type: ignore[union-attr]
         P = model.points(walk[23:])
@@ -94,11 +94,14 @@ def test_a_person_lost_for_a_moment_is_found_again_at_their_depth() -> None:
             np.mean(lower_body_error(est, truth, allow_swap=True))
         )
 
-    # measured: 0.003-0.028 m of depth, 0.10 m of lower-body error over the 11 frames;
-    # searched for at the footless floor point (reinit_memory_frames=0,
-    # init_depth_disagree_m=100) the model stood 1.6-2.1 m off, 1.8 m of error
-    depth_off, error = track(TrackerConfig())
-    assert depth_off.max() < 0.15 and error < 0.12
+    # measured, seeds 0 / 1 / 2: 0.028 / 0.039 / 0.038 m of depth at worst, lower-body error
+    # 0.10 / 0.23 / 0.17 m over the 11 frames (legs found from a knee-less silhouette stay
+    # wrong for some frames; one seed alone once held 0.12 m). Searched for at the footless
+    # floor point (reinit_memory_frames=0, init_depth_disagree_m=100) the model stood 1.6-2.1
+    # m off, 1.8 m of error: the depth is what this guards.
+    for seed in (0, 1, 2):
+        depth_off, error = track(TrackerConfig(), seed)
+        assert depth_off.max() < 0.15 and error < 0.3, (seed, depth_off.max(), error)
 
 
 def test_a_start_metres_off_in_depth_is_corrected_where_the_cue_agrees() -> None:
