@@ -381,6 +381,7 @@ def analyze_videos(
     progress: Callable[[int, int], None] | None = None,
     level_progress: Callable[[int, int], None] | None = None,
     timings: dict[str, float] | None = None,
+    keep: Callable[[TrackResult], None] | None = None,
 ) -> dict[str, Any]:
     """Segment, track and measure synchronised videos; returns the spec's analyze JSON object.
 
@@ -394,6 +395,9 @@ def analyze_videos(
     also the seconds of the parts outside both: opening the videos
     (``open_s``), the clip's background (``background_s``, with its parts from
     `clip_backgrounds`) and building the result (``result_s``, the gait included).
+    ``keep``, when given, is called with the tracker's result before the JSON is built: the
+    harness keeps it to score gait changes again without tracking again
+    (`scripts/evaluate.py --keep-tracking`).
     """
     clock = time.perf_counter()
     height_m = check_height(height_m)
@@ -432,6 +436,8 @@ def analyze_videos(
     result = Tracker(tracker_config).track(
         frames, cameras, height_m, rate, rng=rng, progress=report
     )
+    if keep is not None:
+        keep(result)
     log_levelling(result.levelling, f"camera [{cameras[0].table}]")
     log_silhouette_quality(quality, cameras)
     order = ", ".join(f"[{cam.table}]" for cam in cameras)

@@ -18,6 +18,12 @@ Examples::
     .venv/bin/python scripts/evaluate.py --trials all --variants heavy stooped thin far \\
         --seeds 6 7 --markdown docs/tracker-evaluation.md
     .venv/bin/python scripts/evaluate.py --from-jsonl after.jsonl --against before.jsonl
+    .venv/bin/python scripts/evaluate.py --setups two --seeds 6 --keep-tracking /tmp/kept
+    .venv/bin/python scripts/evaluate.py --rescore-gait /tmp/kept/*.pkl --jsonl after.jsonl
+
+``--keep-tracking`` keeps each run's tracking (points and weights, never an image);
+``--rescore-gait`` measures the kept runs' gait again with the gait code as it is now, so
+that a gait change is compared on the same tracking in seconds.
 
 Variants (each one what the tracker cannot assume): ``plain`` (the trial's
 body, a 0.5 degree / 10 mm calibration error), ``exact`` (the same with the
@@ -36,6 +42,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import pickle
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -48,10 +55,10 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from gaitwatch.daemon.offline import analyze_videos, load_calibration_file  # noqa: E402
+from gaitwatch.daemon.offline import analyze_videos, bout_json, load_calibration_file  # noqa: E402
 from gaitwatch.daemon.scene_files import mocap_scene_files  # noqa: E402
 from gaitwatch.synth.accuracy import lower_body_error  # noqa: E402
-from gaitwatch.tracker import TrackerConfig  # noqa: E402
+from gaitwatch.tracker import TrackerConfig, TrackResult  # noqa: E402
 from gaitwatch.tracker.camera import Camera  # noqa: E402
 from gaitwatch.tracker.gait import analyze_gait  # noqa: E402
 from gaitwatch.tracker.joints import LOWER_BODY, mirror_name  # noqa: E402
@@ -154,10 +161,12 @@ def evaluate(
     *,
     cameras: list[Camera] | None = None,
     to_scene: Callable[[np.ndarray], np.ndarray] | None = None,
+    keep_dir: Path | None = None,
 ) -> dict[str, Any]:
     """One run's numbers. ``cameras``: track with these instead of the scene's calibration
     file (a walker calibration, say); ``to_scene`` maps their world's points (N, 3) into the
-    scene's world for scoring (the file's cameras still decide what is in view)."""
+    scene's world for scoring (the file's cameras still decide what is in view);
+    ``keep_dir``: pickle the tracker's result with the row there (`rescore_gait`)."""
     paths, truth = scene(run)
     cams = load_calibration_file(paths.calibration)
     videos = list(paths.videos)
@@ -165,10 +174,11 @@ def evaluate(
         cams, videos = cams[:1], videos[:1]
     height = stated_height(float(truth["height_m"]), run.seed, height_error_cm)
     timings: dict[str, float] = {}
+    kept: list[TrackResult] = []
     t0 = time.perf_counter()
     result = analyze_videos(
         videos, cameras or cams, height, tracker_config=config,
-        rng=np.random.default_rng(run.seed), timings=timings,
+        rng=np.random.default_rng(run.seed), timings=timings, keep=kept.append,
     )  # fmt: skip
     took = time.perf_counter() - t0
     true_pts: Mapping[str, np.ndarray] = truth["points"]
@@ -209,18 +219,10 @@ def evaluate(
     axis = cams[0].R[2][:2] / np.linalg.norm(cams[0].R[2][:2])
     depth = (est["sacrum"][:, :2] - true_pts["sacrum"][:, :2]) @ axis
     depth = depth[tracked]
-    # gait: the longest measured bout against the same computation on the truth's frames
-    gait_err: dict[str, float | None] = dict.fromkeys(GAIT_KEYS)
     episodes = result["episodes"]
-    if episodes:
-        ep = max(episodes, key=lambda e: e["end_frame"] - e["start_frame"])
-        sl = slice(ep["start_frame"], ep["end_frame"] + 1)
-        ref = analyze_gait({k: v[sl] for k, v in true_pts.items()}, float(truth["fps"]))
-        for key in GAIT_KEYS:
-            got, want = ep["gait"].get(key), ref.parameters.get(key)
-            gait_err[key] = None if got is None or want is None else float(got - want)
+    gait_err = gait_errors(episodes, true_pts, float(truth["fps"]))
     n_tracked = max(int(tracked.sum()), 1)
-    return {
+    row = {
         "trial": run.trial, "variant": run.variant, "setup": run.setup, "seed": run.seed,
         "height_stated_m": height, "height_drawn_m": float(truth["height_m"]),
         "coverage": float(tracked.sum() / max(int(in_view.sum()), 1)),
@@ -235,6 +237,43 @@ def evaluate(
         "overlap_mean": _mean(overlap[tracked]),
         "seconds": round(took, 1),
     }  # fmt: skip
+    if keep_dir is not None:
+        keep_dir.mkdir(parents=True, exist_ok=True)
+        with (keep_dir / f"{run_name(run)}.pkl").open("wb") as fh:
+            pickle.dump({"row": row, "track": kept[0]}, fh)
+    return row
+
+
+def run_name(run: Run) -> str:
+    """A run's file name stem: trial, variant, set-up and seed."""
+    return f"{run.trial}__{run.variant}__{run.setup}__{run.seed}"
+
+
+def gait_errors(
+    episodes: list[dict[str, Any]], true_pts: Mapping[str, np.ndarray], fps: float
+) -> dict[str, float | None]:
+    """The longest measured bout's gait minus the same computation on the truth's frames."""
+    out: dict[str, float | None] = dict.fromkeys(GAIT_KEYS)
+    if episodes:
+        ep = max(episodes, key=lambda e: e["end_frame"] - e["start_frame"])
+        sl = slice(ep["start_frame"], ep["end_frame"] + 1)
+        ref = analyze_gait({k: v[sl] for k, v in true_pts.items()}, fps)
+        for key in GAIT_KEYS:
+            got, want = ep["gait"].get(key), ref.parameters.get(key)
+            out[key] = None if got is None or want is None else float(got - want)
+    return out
+
+
+def rescore_gait(kept: Path) -> dict[str, Any]:
+    """A run kept by ``--keep-tracking``, its gait measured again by the current gait code on
+    the same tracking (every other number as stored): gait changes A/B in seconds."""
+    with kept.open("rb") as fh:
+        stored = pickle.load(fh)  # noqa: S301 - the harness's own files
+    row, track = stored["row"], stored["track"]
+    _, truth = scene(Run(row["trial"], row["variant"], row["setup"], row["seed"]))
+    episodes = [bout_json(b) for b in track.bouts()]
+    gait_err = gait_errors(episodes, truth["points"], float(truth["fps"]))
+    return {**row, "gait_error": gait_err, "bouts": len(episodes)}
 
 
 def _mean(x: np.ndarray) -> float | None:
@@ -339,7 +378,28 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         help="with --from-jsonl: compare run by run with these stored runs (before -> after)",
     )
+    ap.add_argument(
+        "--keep-tracking",
+        type=Path,
+        metavar="DIR",
+        help="pickle each run's tracking (numbers, no image) with its row into DIR",
+    )
+    ap.add_argument(
+        "--rescore-gait",
+        type=Path,
+        nargs="+",
+        metavar="PKL",
+        help="runs kept by --keep-tracking: measure their gait again with the current code",
+    )
     args = ap.parse_args(argv)  # fmt: skip
+    if args.rescore_gait:
+        rows = [rescore_gait(p) for p in sorted(args.rescore_gait)]
+        for row in rows:
+            if args.jsonl:
+                with args.jsonl.open("a") as fh:
+                    fh.write(json.dumps(row) + "\n")
+        print(table(rows))
+        return 0
     if args.from_jsonl:
         stored = [json.loads(line) for f in args.from_jsonl for line in f.read_text().splitlines()]
         if args.against:
@@ -365,7 +425,10 @@ def main(argv: list[str] | None = None) -> int:
                 if "distance_m" in VARIANTS[variant] and setup != "side":
                     continue
                 for seed in args.seeds:
-                    row = evaluate(Run(trial, variant, setup, seed), config, args.height_error_cm)
+                    row = evaluate(
+                        Run(trial, variant, setup, seed), config, args.height_error_cm,
+                        keep_dir=args.keep_tracking,
+                    )  # fmt: skip
                     rows.append(row)
                     print(json.dumps(row), flush=True)
                     if args.jsonl:
