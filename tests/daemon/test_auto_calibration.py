@@ -375,3 +375,37 @@ def test_a_walk_with_the_feet_cut_that_cannot_calibrate_is_refused_with_the_reas
     (problem,) = auto.problems()
     assert "not yet calibrated" in problem and "too short" in problem
     assert not state_file(tmp_path / "state" / "gaitwatch.db", "hallway").exists()
+
+
+def test_where_both_kinds_of_walk_calibrate_the_tighter_camera_height_is_used(
+    tmp_path: Path,
+) -> None:
+    from dataclasses import replace
+
+    from tests.tracker.test_walker_combine import walk
+
+    auto = Daemon(load_config(_config(tmp_path, tmp_path / "none.mp4",
+                                      camera=f"focal_px = {CUT_FOCAL}"))).calibration  # fmt: skip
+    (tmp_path / "state").mkdir()  # the daemon's start-up makes it (the database's folder)
+    cameras: list = []
+    auto.start(put=cameras.append, submit=cameras.append, set_cameras=cameras.append)
+    try:
+        s = auto.states[0]
+        lines = replace(walk(1.22, 1.0, 0.0, 0.015, 0.0), method="head-foot lines",
+                        feet_cut=False)  # fmt: skip
+        auto._adopt(s, lines, 2)
+        stored = state_file(tmp_path / "state" / "gaitwatch.db", "hallway")
+        before = stored.read_text()
+        assert auto.health(0)["method"] == "head-foot lines" and len(cameras) == 1
+        # a body-model camera looser than the head-foot lines' is not used
+        auto._adopt(s, walk(1.30, 2.0, 0.0, 0.04, 0.025), 2)
+        assert auto.health(0)["camera_height_m"] == pytest.approx(1.22)
+        assert stored.read_text() == before and len(cameras) == 1
+        # a tighter one is
+        auto._adopt(s, walk(1.20, 2.0, 0.0, 0.01, 0.005), 3)
+        c = auto.health(0)
+        assert c["method"] == "body model" and c["camera_height_m"] == pytest.approx(1.20)
+        assert c["episodes_used"] == 3 and len(cameras) == 2
+        assert tomllib.loads(stored.read_text())["metadata"]["method"] == "body model"
+    finally:
+        auto.stop()
