@@ -82,6 +82,14 @@ EDGE_MODEL_M = 0.025
 MIN_PROMINENCE = 0.01
 MAX_GRID_SIGMA_M = 0.10
 BOOTSTRAP = 200
+#: Said with every result: the cuts it was measured on. Rendered level cameras 1.2 m up (focal
+#: given) read +0.8..+3.5 cm with 5 % of the walker below the edge, -5..-7 cm with 15 %, -11 cm
+#: with 23 % and -18..-35 cm with 30-36 %, with sigmas of 3-7 cm (docs/tracker-decisions.md,
+#: walker calibration round 6); nothing in the silhouette tells the share cut.
+CUT_CAVEAT = (
+    "rendered walks with a tenth or less of the walker below the image read within 3.4 cm; "
+    "a camera that cuts more of the walker reads low"
+)
 
 
 @dataclass(frozen=True)
@@ -424,7 +432,8 @@ def calibrate_cut_walker(
         f"and roll from {n} head-axis lines, {lens}; the height from the body model, whose fit "
         f"over {curve.overlaps.shape[1]} frames stops gaining at {cam_h:.2f} m (mean overlap "
         f"{mean.max():.3f} at best; {mean[0]:.3f} / {mean[-1]:.3f} at {heights[0]:.2f} / "
-        f"{heights[curve.used - 1]:.2f} m{lifted}), the walker {curve.depth:.1f} m away"
+        f"{heights[curve.used - 1]:.2f} m{lifted}), the walker {curve.depth:.1f} m away "
+        f"({CUT_CAVEAT})"
     )
     return wc.WalkerCalibration(
         camera=cam,

@@ -45,6 +45,7 @@ def test_the_body_model_finds_the_height_of_a_camera_that_cuts_the_feet(cut_walk
     assert abs(res.height_m - 1.2) < 2 * res.sigma["height_m"] + 0.01
     assert 0.0 < res.sigma["height_m"] < 0.12
     assert "body model" in res.detail and "1.2" in res.detail
+    assert "cuts more of the walker reads low" in res.detail  # what it was measured on
     # the spec's frame: floor z = 0, x along the walk, the camera about 3 m from it
     assert res.camera.center[2] == pytest.approx(res.height_m)
     assert res.camera.R[0] @ [1.0, 0.0, 0.0] > 0.95
