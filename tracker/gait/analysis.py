@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 from gaitwatch.tracker.gait import reasons
 from gaitwatch.tracker.gait.bouts import Bout, find_bouts, is_treadmill
 from gaitwatch.tracker.gait.cadence import crossing_cadence
+from gaitwatch.tracker.gait.end_on import END_ON_DEG, end_on_rows
 from gaitwatch.tracker.gait.events import HEEL_STRIKE, MIN_STEP_S, Event, detect_events
 from gaitwatch.tracker.gait.floor_path import floor_velocity
 from gaitwatch.tracker.gait.legs import apply_swap, crossing_swaps, fix_leg_swaps
@@ -329,9 +330,34 @@ def analyze_gait(
         for i in lone_steps:
             steps[i] = {**steps[i], "length_m": None, "width_m": None}
     quality = _quality(fixed, weights, swapped, valid, len(strides), len(steps))
+    # one camera: a stride walked toward or away from it is as long as its lagging depth says
+    centers = np.empty((0, 3)) if camera_centers is None else np.reshape(camera_centers, (-1, 3))
+    end_on: list[int] = []
+    end_on_steps: list[int] = []
+    if centers.shape[0] == 1:  # a rig of one camera
+        end_on = end_on_rows(strides, sac, centers[0], fps)
+        end_on_steps = end_on_rows(steps, sac, centers[0], fps)
+    end_on_keys: tuple[str, ...] = ()
+    if end_on or end_on_steps:
+        measured = episode_parameters(
+            steps, strides, duration_s=duration, distance_m=distance, quality=quality
+        )
+        notes.append(
+            f"{len(end_on)} stride(s) and {len(end_on_steps)} step(s) walked within "
+            f"{END_ON_DEG:.0f} degrees of the camera's line of sight: one camera's depth lags "
+            "a walk toward or away from it, so their lengths and speeds are left out"
+        )
+        for i in end_on:
+            strides[i] = {**strides[i], "length_m": None, "speed_mps": None}
+        for i in end_on_steps:
+            steps[i] = {**steps[i], "length_m": None, "width_m": None}
+        if strides and len(end_on) == len(strides):
+            distance = None  # the path walked is the lagging depth's too
     params = episode_parameters(
         steps, strides, duration_s=duration, distance_m=distance, quality=quality
     )
+    if end_on or end_on_steps:
+        end_on_keys = tuple(k for k in params if params[k] is None and measured[k] is not None)
     if params["cadence_spm"] is not None and not relabelled:
         # the crossings time the step period better than two end events do; not where the
         # tracker's legs could not be told apart (Sports2D: they read 48.6 steps/min for a
@@ -384,6 +410,7 @@ def analyze_gait(
         right_strides=sum(1 for s in strides if s["foot"] == "right"),
         treadmill_without_belt=bool(treadmill) and belt_speed_mps is None,
         withheld=withheld,
+        end_on=end_on_keys,
     )
     assert tuple(params) == PARAMETER_KEYS
     return GaitAnalysis(

@@ -19,6 +19,8 @@ section 5), the first that applies, from the episode's whole to the key:
 ``no_toe_off``            strides, but no toe-off found inside them
 ``no_left_and_right``     a side's value, or the asymmetry, without a step or
                           stride of that side
+``seen_end_on``           one camera saw the walk toward or away from it, whose
+                          depth lags such a walk: no lengths or speed (`end_on`)
 ``lost_feet``             the feet were not tracked where the value is read
 ========================  =====================================================
 
@@ -49,6 +51,8 @@ DETAILS: dict[str, str] = {
     "steps_inconsistent": "step length x cadence does not give the pelvis speed",
     "no_toe_off": "no toe-off found inside the strides",
     "no_left_and_right": "no step or stride of that side",
+    "seen_end_on": "one camera saw the walk toward or away from it: its lengths and speed "
+    "follow the camera's lagging depth (place a camera to see walks from the side)",
     "lost_feet": "the feet were not tracked where the value is read",
 }
 
@@ -77,6 +81,7 @@ class EpisodeFacts:
     right_strides: int
     treadmill_without_belt: bool
     withheld: tuple[str, ...] = ()
+    end_on: tuple[str, ...] = ()  # keys left null because one camera saw the walk end-on
 
 
 def episode_reason(f: EpisodeFacts) -> str | None:
@@ -103,6 +108,8 @@ def null_reasons(params: Mapping[str, object], f: EpisodeFacts) -> dict[str, str
             out[key] = whole
         elif key in f.withheld:
             out[key] = "steps_inconsistent"
+        elif key in f.end_on:
+            out[key] = "seen_end_on"
         elif f.treadmill_without_belt and key in _SCALE_KEYS:
             out[key] = "no_scale"
         elif key == "stride_time_cv_pct":

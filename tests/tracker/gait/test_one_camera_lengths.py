@@ -10,6 +10,8 @@ from gaitwatch.tracker.gait import analyze_gait
 from gaitwatch.tracker.gait.analysis import one_camera_rows
 
 TWO_CAMERAS = np.array([[0.0, -4.0, 1.5], [6.0, -4.0, 1.5]])
+#: One camera 6 m from the walked line, facing its middle: the whole walk seen across.
+SIDE_CAMERA = np.array([[5.75, -8.0, 1.5]])
 
 
 def _lagging_ends(fps: float, lone_s: float, shrink: float):
@@ -47,7 +49,7 @@ def test_lengths_and_speed_come_from_the_strides_both_cameras_saw() -> None:
 
 def test_one_camera_all_along_keeps_every_length() -> None:
     w, pts, views = _lagging_ends(50.0, 2.0, 0.15)
-    lone = analyze_gait(pts, w.fps, camera_centers=TWO_CAMERAS[:1], views=np.ones_like(views))
+    lone = analyze_gait(pts, w.fps, camera_centers=SIDE_CAMERA, views=np.ones_like(views))
     assert all(s["speed_mps"] is not None for s in lone.strides)
     assert one_camera_rows(lone.strides, np.ones_like(views), w.fps) == []
 
