@@ -56,10 +56,12 @@ def paper_config() -> TrackerConfig:
     """The paper's configuration: one IPF layer a frame, M = 81, I = 3^4 = 81, 10 degrees.
 
     No addition that weighs particles (leg search, legs exchanged, ankle
-    search, refinement), no hindsight pass, and every particle weighed at the
-    working resolution (no coarse screen, ``screen_px``); the stages that only
-    read the silhouettes' geometry (recentring, depth cue, heading) and the
-    build's choice stay, so the model follows the walker.
+    search, refinement), no hindsight pass, every particle weighed at the
+    working resolution (no coarse screen, ``screen_px``), and the start the
+    paper's: the exhaustive grid's heaviest particle, without the annealed IPF
+    iterations that follow it in the shipped tracker (``init_refine_iterations``).
+    The stages that only read the silhouettes' geometry (recentring, depth
+    cue, heading) and the build's choice stay, so the model follows the walker.
     """
     base = TrackerConfig()
     return replace(
@@ -72,6 +74,7 @@ def paper_config() -> TrackerConfig:
         ankle_search=False,
         retrack_frames=0,
         screen_px=None,
+        init_refine_iterations=0,
     )
 
 

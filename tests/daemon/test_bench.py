@@ -86,6 +86,8 @@ def test_bench_config_changes_the_fields_it_is_given_and_names_an_unknown_one() 
     # on the paper's configuration, and the named options still win over the fields
     paper = bench_config(paper=True, target_px=80.0, fields={"target_px": 64.0})
     assert paper.target_px == 80.0 and paper.stages == paper_config().stages
+    # the paper's start: the exhaustive grid alone, not the shipped annealed iterations
+    assert paper_config().init_refine_iterations == 0 < shipped.init_refine_iterations
     assert bench_config(fields={}) == shipped
     with pytest.raises(ValueError, match="no tracker field refine_m; the tracker fields are"):
         bench_config(fields={"refine_m": 0})
