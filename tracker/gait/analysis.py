@@ -316,8 +316,7 @@ def analyze_gait(
             f"{len(partial)} step(s) at a bout's end shorter than half the bout's median "
             "step: cut by the view or the tracking, their lengths left out"
         )
-        for i in partial:
-            steps[i] = {**steps[i], "length_m": None, "width_m": None}
+        _drop_step_lengths(steps, partial)
     lone = [] if views is None else one_camera_rows(strides, views, fps)
     if lone and len(strides) - len(lone) >= MIN_TRIANGULATED_STRIDES:
         lone_steps = one_camera_rows(steps, views, fps)
@@ -325,10 +324,8 @@ def analyze_gait(
             f"{len(lone)} stride(s) and {len(lone_steps)} step(s) that one camera alone saw: "
             "their lengths and speeds left out, as the others' are triangulated"
         )
-        for i in lone:
-            strides[i] = {**strides[i], "length_m": None, "speed_mps": None}
-        for i in lone_steps:
-            steps[i] = {**steps[i], "length_m": None, "width_m": None}
+        _drop_stride_lengths(strides, lone)
+        _drop_step_lengths(steps, lone_steps)
     quality = _quality(fixed, weights, swapped, valid, len(strides), len(steps))
     # one camera: a stride walked toward or away from it is as long as its lagging depth says
     centers = np.empty((0, 3)) if camera_centers is None else np.reshape(camera_centers, (-1, 3))
@@ -347,10 +344,8 @@ def analyze_gait(
             f"{END_ON_DEG:.0f} degrees of the camera's line of sight: one camera's depth lags "
             "a walk toward or away from it, so their lengths and speeds are left out"
         )
-        for i in end_on:
-            strides[i] = {**strides[i], "length_m": None, "speed_mps": None}
-        for i in end_on_steps:
-            steps[i] = {**steps[i], "length_m": None, "width_m": None}
+        _drop_stride_lengths(strides, end_on)
+        _drop_step_lengths(steps, end_on_steps)
         if strides and len(end_on) == len(strides):
             distance = None  # the path walked is the lagging depth's too
     params = episode_parameters(
@@ -427,6 +422,18 @@ def analyze_gait(
         relabelled_bouts=len(relabelled),
         depth_jump_frames=int(jumps.sum()),
     )
+
+
+def _drop_stride_lengths(strides: list[dict[str, Any]], rows: list[int]) -> None:
+    """Leave out the length and speed of these stride rows (their timings stay)."""
+    for i in rows:
+        strides[i] = {**strides[i], "length_m": None, "speed_mps": None}
+
+
+def _drop_step_lengths(steps: list[dict[str, Any]], rows: list[int]) -> None:
+    """Leave out the length and width of these step rows (their timings stay)."""
+    for i in rows:
+        steps[i] = {**steps[i], "length_m": None, "width_m": None}
 
 
 #: Seconds of a bout several cameras must see whole before only they time its crossings.
