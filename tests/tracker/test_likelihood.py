@@ -175,6 +175,28 @@ def test_empty_mask_gives_zero_weight_for_its_camera() -> None:
     assert w[0] == pytest.approx(0.5 * paper_weight(nc0, ns0, nm0)[0])
 
 
+def test_a_camera_that_sees_nobody_is_not_drawn_and_weighs_as_if_it_were() -> None:
+    """Its Nc is 0 for every configuration, so its weight is 0 unweighed: the frame's weights
+    are bit for bit those of weighing it (`FrameObservation._weights`)."""
+    rng = np.random.default_rng(3)
+    model = BodyModel(1.72)
+    q = _walking_pose(model)
+    cams = [
+        side_view(),
+        look_at((2.5, -2.5, 1.2), (0.0, 0.0, 0.9), size=(320, 240), focal_px=300.0),
+        look_at((-3.0, 2.0, 1.5), (0.0, 0.0, 0.9), size=(320, 240), focal_px=320.0),
+    ]
+    masks = [_render(model, c, q) for c in cams]
+    masks[1] = np.zeros_like(masks[1])  # the person outside this camera's image
+    Q = q + rng.normal(0, 4, (300, 31)) * (np.arange(31) > 3)
+    obs = FrameObservation.from_masks(masks, cams)
+    every = [paper_weight(*c) for c in obs.counts(model, Q)]  # every camera drawn
+    assert not every[1].any() and every[0].any() and every[2].any()
+    np.testing.assert_array_equal(obs.weights(model, Q), np.mean(every, axis=0))
+    nobody = FrameObservation.from_masks([np.zeros_like(m) for m in masks], cams)
+    np.testing.assert_array_equal(nobody.weights(model, Q), np.zeros(300))
+
+
 def test_mask_size_mismatch_names_the_camera() -> None:
     cams = [side_view(name="hallway"), side_view(name="kitchen")]
     good = np.zeros((480, 640), bool)
