@@ -93,9 +93,8 @@ class FrameObservation:
     screen_keep: int = 0  # particles of a screened batch weighed again at this resolution
     # the views as the fused kernel takes them, packed on first use (views must not change after)
     _packed: PackedViews | None = field(default=None, init=False, repr=False, compare=False)
-    # the cameras that see the person (`_seeing`), found on first use
-    _seeing_index: list[int] | None = field(default=None, init=False, repr=False, compare=False)
-    _seeing_obs: FrameObservation | None = field(
+    # the cameras that see the person and their views (`_seeing`), found on first use
+    _seen: tuple[list[int], FrameObservation | None] | None = field(
         default=None, init=False, repr=False, compare=False
     )
 
@@ -199,29 +198,27 @@ class FrameObservation:
         return [(nc[v], packed.areas[v] - nc[v], nm[v]) for v in range(len(self.views))]
 
     def _weights(self, segments: Segments) -> NDArray[np.float64]:
-        seen = self._seeing()
-        if seen is None:  # every camera sees the person: weigh in all
-            per_cam = [paper_weight(*c) for c in self._counts(segments)]
-            return np.mean(per_cam, axis=0)
         # A camera whose silhouette is empty has Nc = 0 for every configuration, so its
         # weight is 0 whatever is drawn there, and it is not drawn: an empty silhouette
         # observes its whole image, the costliest view of all (the bench's two-camera walk
         # tracked in 7.7 s instead of 14.9, `gaitwatch bench --setup two`). Its zero still
         # counts in the mean, bit for bit as if it had been weighed (adding 0.0 is exact).
-        N = segments[0].shape[0]
-        per_cam = [np.zeros(N)] * len(self.views)
-        if seen.views:
-            for v, c in zip(self._seeing_index or [], seen._counts(segments), strict=True):
+        index, seeing = self._seeing()
+        per_cam = [np.zeros(segments[0].shape[0])] * len(self.views)
+        if index:
+            for v, c in zip(index, seeing._counts(segments), strict=True):
                 per_cam[v] = paper_weight(*c)
         return np.mean(per_cam, axis=0)
 
-    def _seeing(self) -> FrameObservation | None:
-        """The views whose silhouette holds a pixel, when some do not (else None)."""
-        if self._seeing_index is None:
-            self._seeing_index = [v for v, view in enumerate(self.views) if view.silhouette.area]
-            if len(self._seeing_index) < len(self.views):
-                self._seeing_obs = FrameObservation([self.views[v] for v in self._seeing_index])
-        return self._seeing_obs
+    def _seeing(self) -> tuple[list[int], FrameObservation]:
+        """The indices of the views whose silhouette holds a pixel, and those views (this
+        observation itself when every one does)."""
+        if self._seen is None:
+            index = [v for v, view in enumerate(self.views) if view.silhouette.area]
+            some = len(index) < len(self.views)
+            self._seen = (index, FrameObservation([self.views[v] for v in index]) if some else None)
+        index, sub = self._seen
+        return index, self if sub is None else sub
 
     def weights(self, model: BodyModel, Q: NDArray[np.float64]) -> NDArray[np.float64]:
         """The paper's weight of each configuration (N, 31) -> (N,), mean over cameras.
