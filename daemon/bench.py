@@ -309,17 +309,19 @@ def warm_up(cameras: list[Any], height_m: float, cfg: TrackerConfig) -> float:
     A daemon worker does this before its first episode (`workers.warm_up_tracker`:
     two frames of a standing figure), so an episode's real-time factor holds no
     kernel loading; the bench measures that episode. Here: the clip background's
-    medians on three tiny frames, the tracker's two frames of a standing figure
-    (initial search, IPF layer, additions). Nothing of it reaches the timed
-    runs but the loaded kernels (each run has its own rng).
+    medians on three tiny frames, the gait's leg relabelling, the tracker's two
+    frames of a standing figure (initial search, IPF layer, additions). Nothing
+    of it reaches the timed runs but the loaded kernels (each run has its own rng).
     """
     from gaitwatch.tracker.body_model import BodyModel
+    from gaitwatch.tracker.gait.legs import load_compiled
     from gaitwatch.tracker.pipeline import SequenceTracker
     from gaitwatch.tracker.render import project_capsules, render_mask
     from gaitwatch.tracker.silhouette import estimate_background
 
     t0 = time.perf_counter()
     estimate_background([np.full((8, 8, 3), v, np.uint8) for v in (10, 20, 30)])
+    load_compiled()
     cam0 = cameras[0]
     w, h = cam0.size
     spot = cam0.floor_point(np.array([0.5 * w, 0.8 * h]))

@@ -301,9 +301,11 @@ def warm_up_tracker(ctx: WorkerContext) -> Any:
     its duration instead of 0.9x) nor to its timeout.
     """
     from gaitwatch.tracker.body_model import BodyModel
+    from gaitwatch.tracker.gait.legs import load_compiled
     from gaitwatch.tracker.pipeline import SequenceTracker  # one frame at a time, no pass
     from gaitwatch.tracker.render import project_capsules, render_mask
 
+    load_compiled()  # the gait's kernel, which the first episode's gait would otherwise compile
     cam0 = ctx.cameras[0]
     w, h = cam0.size
     spot = cam0.floor_point(np.array([0.5 * w, 0.8 * h]))

@@ -209,3 +209,25 @@ def test_warm_up_tracks_a_rendered_figure_where_the_camera_sees_the_floor() -> N
     # a camera 1.5 m up looking straight at the ceiling sees no floor: nothing is drawn
     up = type(cam)(cam.name, cam.size, cam.K, cam.dist, np.zeros(3), np.array([0.0, 0.0, -1.5]))
     assert warm_up_tracker(WorkerContext(cameras=[up], height_m=1.7)) is None
+
+
+def test_warm_up_readies_the_gaits_kernel_too_in_a_fresh_process() -> None:
+    """A fresh worker's first episode would otherwise compile the gait's leg relabelling (6.4 s
+    on a fresh install, `gaitwatch bench`'s ``other_parts.result``), even where the warm-up
+    draws nothing."""
+    import subprocess
+    import sys
+
+    script = (
+        "import numpy as np\n"
+        "from gaitwatch.daemon.workers import WorkerContext, warm_up_tracker\n"
+        "from gaitwatch.synth.scene_setups import side_view\n"
+        "from gaitwatch.tracker.gait import legs\n"
+        "cam = side_view()\n"
+        "up = type(cam)(cam.name, cam.size, cam.K, cam.dist, np.zeros(3), np.array([0, 0, -1.5]))\n"
+        "assert not legs._relabel.signatures\n"
+        "warm_up_tracker(WorkerContext(cameras=[up], height_m=1.7))\n"
+        "print(len(legs._relabel.signatures))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert int(out.stdout.strip().splitlines()[-1]) >= 1

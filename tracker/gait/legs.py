@@ -95,6 +95,14 @@ def _relabel(L: Array, R: Array, ratio: float) -> NDArray[np.bool_]:  # pragma: 
     return swap
 
 
+def load_compiled() -> None:
+    """Load `_relabel` from numba's cache, or compile it on a fresh install (seconds), so that
+    the first walk measured is not charged with it; the workers' and the bench's warm-ups call
+    this."""
+    one_frame = np.zeros((1, len(DISTAL), 3))
+    _relabel(one_frame, one_frame, SWAP_RATIO)
+
+
 def fix_leg_swaps(points: Mapping[str, Array]) -> tuple[dict[str, Array], NDArray[np.bool_]]:
     """Exchange ``l_*``/``r_*`` leg points on frames where continuity says they are swapped.
 
