@@ -275,6 +275,7 @@ def shelf_camera(distance_m: float = 3.1, cam_h: float = CUT_H, tilt_deg: float 
 def cut_walks(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = tmp_path_factory.mktemp("cut_walks")
     write_walks(d / "two.mp4", shelf_camera(), [0.0, 180.0], seed=3, fps=CUT_FPS)
+    write_walks(d / "one.mp4", shelf_camera(), [180.0], seed=5, fps=CUT_FPS)
     return d
 
 
@@ -320,6 +321,21 @@ def test_walks_with_the_feet_cut_calibrate_the_camera_by_the_body_model(
     assert c["method"] == "body model" and c["focal_source"] == "given"
     assert c["camera_height_m"] == pytest.approx(got.center[2], abs=1e-3)
     assert 0.0 < c["sigma"]["height_m"] < 0.12 and c["reason"] is None
+    assert health["status"] == "ok", health["problems"]
+
+    # a restart reads the stored file: the next walk is measured at once with it, and one walk
+    # (fewer than the file was made from) leaves the file as it was
+    before = stored.read_text()
+    (tmp_path / "config.toml").write_text(cfg.replace(str(cut_walks / "two.mp4"),
+                                                      str(cut_walks / "one.mp4")))  # fmt: skip
+    health = _run(tmp_path / "config.toml")
+    rows = _episodes(tmp_path / "state" / "gaitwatch.db")
+    assert len(rows) == 3 and rows[-1][1] == "measured" and 0.7 < rows[-1][3] < 1.7, rows
+    c = health["cameras"][0]["calibration"]
+    assert c["source"] == "walker" and c["state"] == "calibrated" and c["episodes_used"] == 2
+    assert c["method"] == "body model" and c["focal_source"] == "given"
+    assert c["sigma"]["height_m"] == pytest.approx(meta["camera_height_sigma_m"])
+    assert stored.read_text() == before
     assert health["status"] == "ok", health["problems"]
 
     # the operator's calibration file replaces the walker's
