@@ -100,6 +100,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "heavy-exact": {"body": "heavy"},
     "thin-exact": {"body": "thin"},
     "stooped-exact": {"stoop_deg": 20.0},
+    # the far walk's images with the true calibration: the same render (the calibration's
+    # error is drawn after it), so far minus far-exact is what that error costs at 7 m
+    "far-exact": {"distance_m": 7.0, "seconds": 10.0},
 }
 GAIT_KEYS = ("cadence_spm", "speed_mps", "step_length_m", "stride_length_m", "double_support_pct")
 
