@@ -218,6 +218,8 @@ def demo_scene(
 
 
 SETUPS = ("side", "two")
+#: A trial's standing height is its walking head top's this percentile (`mocap_scene_files`).
+STANDING_PERCENTILE = 98.0
 
 
 def mocap_scene_files(
@@ -303,17 +305,23 @@ def mocap_scene_files(
         cams = two_views(size, person_height_m=height)
     shapes = {"heavy": BodyShape.heavy, "thin": BodyShape.thin}
     shape = shapes[body](height) if body in shapes else BodyShape().scaled(height)
-    # The height a person would state is that of the figure drawn: the top of
-    # the head and hair over the floor (the renderer puts the hair's top
-    # 1.1 head radii above the head point). Trials without head markers get a
-    # head built above their shoulder markers, which can stand well above the
+    # The height a person would state is their standing height: the top of
+    # the head and hair over the floor (the renderer puts the hair's top 1.1
+    # head radii above the head point) where the walk stands tallest, at
+    # mid-stance with the legs nearly straight: its 98th percentile over the
+    # walk. The walk's median sits 1-2.5 % lower (the head dips in double
+    # support), a person shorter than they say; subject01's walk reads 1.782 m
+    # this way against 1.790 m standing in its static trial, its median 1.746
+    # (`scripts/standing_height.py`). Trials without head markers get a head
+    # built above their shoulder markers, which can stand well above the
     # leg-length estimate; telling the tracker that estimate would be telling
     # it a wrong height.
     # The floor under the figure is its lowest foot point (heel or toe marker,
     # whichever is lower: a heel marker sits centimetres up the shoe), where
     # the shoe's sole is drawn.
     feet = np.fmin.reduce([upright[f"{s}_{p}"][:, 2] for s in "lr" for p in ("heel", "toe")])
-    stated = float(np.nanmedian(upright["head"][:, 2] - feet) + 1.1 * shape.head[2])
+    stated = float(np.nanpercentile(upright["head"][:, 2] - feet, STANDING_PERCENTILE))
+    stated += 1.1 * shape.head[2]
     # a far camera needs a room that reaches back to it
     room = Room(y=(min(-5.0, -(distance_m or 0.0) - 0.5), 2.4))
     scene = render_scene(

@@ -40,7 +40,7 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
 MOCAP_DIR = SHARED_DATA / "mocap"
 CACHE_DIR = REPO_ROOT / ".cache" / "scenes"
-RENDER_VERSION = 6
+RENDER_VERSION = 7  # 7: a trial's stated height is its standing height
 
 #: Trials of straight walking that suit accuracy tests (the BVH ones are
 #: stylised or curved walks; they load, but a side view sees little gait).
