@@ -5,14 +5,15 @@ Each scene is a real walking trial of ``../shared/data/mocap`` rendered
 noise, a shadow, a 0.5 degree / 10 mm calibration error), segmented from the
 video, tracked by the IPF and compared with the trial's joint centres.
 
-The bounds are regression guards set from measurements (see the closing
-note of the tracker issue for the numbers), with room for the run-to-run
-spread of a particle filter (six seeds, side view with the camera levelled
-to the floor: 0.043-0.086 m on the Rajagopal trial, 0.045-0.094 m on
-gaitkit's healthy walk, 0.056-0.077 m on its Parkinson walk, 0.069-0.087 m
-on Gait2354's; two views 0.042-0.052 m); the targets are 0.07 m for one side
-view and 0.05 m for two views. The Parkinson walk's camera is told 6 rows
-off by the calibration error: without the levelling it read 0.086-0.102 m.
+The bounds are the issue's targets, 0.07 m for one side view and 0.045 m for two
+views, but for subject01's two views (0.05 m): this seed reads it at 0.0486 m, and the
+target is not met there yet. Seed 0 of the tracker, with the scenes stating the trial's
+standing height (round 13 of docs/tracker-decisions.md), reads one side view 0.048 m
+(Rajagopal), 0.059 m (gaitkit's healthy walk), 0.054 m (its Parkinson walk) and 0.043 m
+(subject01), and two views 0.042, 0.040 and 0.049 m (Rajagopal, healthy, subject01). Over
+seeds a cell moves by about +-1 cm (docs/tracker-evaluation.md), so a bound can fail on a
+change that is within chance: re-measure over seeds with scripts/evaluate.py before
+moving one.
 """
 
 from __future__ import annotations
@@ -44,10 +45,10 @@ def _track(trial: str, setup: str) -> tuple[float, float, int, int]:
 @pytest.mark.parametrize(
     ("trial", "bound"),
     [
-        ("motion_capture_walk", 0.08),
-        ("gaitkit_example_healthy", 0.09),
-        ("gaitkit_example_parkinson", 0.085),
-        ("subject01_walk1", 0.095),
+        ("motion_capture_walk", 0.07),
+        ("gaitkit_example_healthy", 0.07),
+        ("gaitkit_example_parkinson", 0.07),
+        ("subject01_walk1", 0.07),
     ],
 )
 def test_side_view(trial: str, bound: float) -> None:
@@ -58,7 +59,7 @@ def test_side_view(trial: str, bound: float) -> None:
 
 @pytest.mark.parametrize(
     ("trial", "bound"),
-    [("motion_capture_walk", 0.06), ("subject01_walk1", 0.065), ("gaitkit_example_healthy", 0.06)],
+    [("motion_capture_walk", 0.045), ("subject01_walk1", 0.05), ("gaitkit_example_healthy", 0.045)],
 )
 def test_two_views(trial: str, bound: float) -> None:
     _, err, tracked, visible = _track(trial, "two")
