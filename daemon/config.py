@@ -64,7 +64,8 @@ class PersonConfig(BaseConfig):
         ge=0.5,
         le=2.5,
         title="Height",
-        description="the person's height in metres; required when a camera has no calibration "
+        description="the person's standing height in metres (shoes off, as a doctor measures "
+        "it); required when a camera has no calibration "
         "(the daemon calibrates it from this person walking by)",
     )
 

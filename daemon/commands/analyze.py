@@ -43,7 +43,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "order as in the calibration TOML (from `calibrate intrinsics`), e.g. --distortions "
         "-0.12 0.03; default none",
     )
-    p.add_argument("--height", type=float, required=True, help="the person's height in metres")
+    p.add_argument(
+        "--height",
+        type=float,
+        required=True,
+        help="the person's standing height in metres (shoes off, as a doctor measures it)",
+    )
     p.add_argument("--json", type=Path, help="write the result JSON here")
     p.add_argument("--trc", type=Path, help="write the tracked points as an OpenSim .trc here")
     p.add_argument("--fps", type=float, help="frame rate, when the video does not state it")

@@ -144,7 +144,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "walker", help="floor pose (and focal length) from a person of known height walking by"
     )
     p.add_argument("video", metavar="VIDEO", help="a video file of one person walking through")
-    p.add_argument("--height", required=True, type=float, metavar="M", help="their height, m")
+    p.add_argument(
+        "--height", required=True, type=float, metavar="M", help="their standing height, m"
+    )
     lens = p.add_mutually_exclusive_group()
     lens.add_argument("--focal", type=float, metavar="PX", help="known focal length, pixels")
     lens.add_argument("--hfov", type=float, metavar="DEG", help="known horizontal field of view")
