@@ -237,6 +237,7 @@ def mocap_scene_files(
     force_plates: str | Path | None = None,
     stoop_deg: float = 0.0,
     distance_m: float | None = None,
+    feet_cut: float = 0.0,
 ) -> ScenePaths:
     """Render a motion-capture trial as a test scene and write it under `out_dir`.
 
@@ -257,6 +258,10 @@ def mocap_scene_files(
     distance_m : float, optional
         The side view's distance from the walkway (default `side_view`'s 3.6 m);
         its focal length is kept, so a farther walker is smaller in the image.
+    feet_cut : float
+        With the side view: a level camera 1.1 m up (a phone on a shelf) whose image
+        leaves this share of the walker's height below its bottom edge on the walkway, the
+        head in view (0: the default camera, the whole walker in view).
     calibration_error : bool
         Write a calibration off by 0.5 deg and 10 mm per camera
         (`scene_setups.perturb`) instead of the true one.
@@ -294,7 +299,18 @@ def mocap_scene_files(
     if stoop_deg:
         points = stoop(points, stoop_deg)
     rng = np.random.default_rng(seed)
-    if setup == "side" and distance_m is not None:
+    if not 0.0 <= feet_cut < 0.5:
+        raise ValueError(f"feet_cut must be a share of the walker in [0, 0.5), got {feet_cut}")
+    if feet_cut and setup != "side":
+        raise ValueError("feet_cut is a side view's")
+    if feet_cut:
+        # level: the feet's row is cy + f h_c / D, and a share c of the walker's f H / D rows
+        # below the bottom edge (cy = H_img / 2) sets f / D = (H_img / 2) / (h_c - c H)
+        cam_h = 1.1
+        fraction = 0.5 / (cam_h - feet_cut * height) * height
+        cams = [side_view(size, person_height_m=height, camera_height_m=cam_h, tilt_deg=0.0,
+                          person_fraction=fraction)]  # fmt: skip
+    elif setup == "side" and distance_m is not None:
         # the default camera's focal length, moved back: the walker is smaller in the image
         fraction = 0.68 * 3.6 / distance_m
         cams = [side_view(size, person_height_m=height, distance_m=distance_m,
@@ -353,5 +369,6 @@ def mocap_scene_files(
             "calibration_error": calibration_error,
             "stoop_deg": stoop_deg,
             "distance_m": distance_m,
+            "feet_cut": feet_cut,
         },
     )

@@ -103,6 +103,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # the far walk's images with the true calibration: the same render (the calibration's
     # error is drawn after it), so far minus far-exact is what that error costs at 7 m
     "far-exact": {"distance_m": 7.0, "seconds": 10.0},
+    # a level phone on a shelf 1.1 m up whose image cuts a tenth of the walker (their feet
+    # and ankles): sarwesh's set-up
+    "cut": {"calibration_error": True, "feet_cut": 0.1},
+    "cut-exact": {"feet_cut": 0.1},
 }
 GAIT_KEYS = ("cadence_spm", "speed_mps", "step_length_m", "stride_length_m", "double_support_pct")
 
@@ -127,7 +131,7 @@ def scene(run: Run) -> tuple[Any, dict[str, Any]]:
             raise SystemExit("the built-in walk has only the 'plain' variant")
         return normative_scene(run.setup, seed=run.seed)
     opts = dict(VARIANTS[run.variant])
-    if "distance_m" in opts and run.setup != "side":
+    if ("distance_m" in opts or "feet_cut" in opts) and run.setup != "side":
         raise SystemExit(f"variant {run.variant!r} is a side view only")
     path = MOCAP_DIR / run.trial
     if not path.is_file():
