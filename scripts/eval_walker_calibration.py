@@ -28,6 +28,8 @@ Seeds 0, 10 and 20 were tuned on (cases 0-7 render with seeds 0-27); report on o
         --trials normative motion_capture_walk.trc --variants exact stooped-exact
     .venv/bin/python scripts/eval_walker_calibration.py --model    # the walker model's numbers
     .venv/bin/python scripts/eval_walker_calibration.py --cut --seeds 40 50 --seconds 4   # feet cut
+    .venv/bin/python scripts/eval_walker_calibration.py --level-cuts 0.05 0.15 0.23 0.30 0.36 \
+        --seeds 60 61     # a level phone moved nearer for more cut (seeds 4 and 5 tuned on)
 """
 
 from __future__ import annotations
@@ -421,6 +423,46 @@ def evaluate_cut(cases: tuple[CutCase, ...], seconds: float, fps: float, seeds: 
     return all_ok
 
 
+def evaluate_level_cuts(shares: list[float], seconds: float, fps: float,
+                        seeds: list[int]) -> bool:  # fmt: skip
+    """A level 16:9 phone 1.2 m up (320x180, focal 250 given) moved nearer until ``shares`` of
+    the walker is below the bottom edge, the renderer's masks, 20 frames a height (the set-up
+    of docs/tracker-decisions.md, walker calibration rounds 6 and 7); every share of a seed
+    renders the same walk (``seed``)."""
+    from gaitwatch.synth.scene import render_scene
+    from gaitwatch.tracker.walker_cut import calibrate_cut_walker
+
+    all_ok = True
+    print(f"{'seed':>4} {'cut':>4} {'dist':>4} | {'h err cm':>8} {'tilt err':>8} {'roll err':>8} | "
+          f"{'sd h cm':>7} {'sd tilt':>7} {'sd roll':>7} {'ok':>3}")  # fmt: skip
+    for seed in seeds:
+        for share in shares:
+            case = CutCase(1.2, 0.0, 0.0, 250.0, share, (320, 180))
+            rng = np.random.default_rng(seed)
+            points, height = walk_points(None, seconds, fps, 0.0, rng)
+            d = cut_distance(case, height)
+            cam = case_camera(Case(case.cam_h, case.tilt, case.roll, case.focal, 0.0, True, 0.0,
+                                   case.size), d)  # fmt: skip
+            scene = render_scene(points, [cam], rng=rng, lead_in_frames=round(fps))
+            masks = list(scene.masks[0])[scene.lead_in_frames :]
+            res = calibrate_cut_walker(lambda m=masks: iter(m), case.size, round(height, 2),
+                                       fps=fps, focal_px=case.focal, track_frames=20)  # fmt: skip
+            head = f"{seed:4d} {share:4.2f} {d:4.2f} | "
+            if res.camera is None:
+                print(head + f"refused: {res.refusal}", flush=True)
+                all_ok &= share > 0.33  # refusing more than a third is what it should do
+                continue
+            tilt, roll = pose_angles(cam)
+            eh = 100 * (res.height_m - cam.center[2])
+            et, er = res.pitch_deg - tilt, res.roll_deg - roll
+            ok = abs(eh) <= 3 and abs(et) <= 1 and abs(er) <= 1
+            all_ok &= ok
+            print(head + f"{eh:+8.1f} {et:+8.2f} {er:+8.2f} | {100 * res.sigma['height_m']:7.1f} "
+                  f"{res.sigma['pitch_deg']:7.2f} {res.sigma['roll_deg']:7.2f} "
+                  f"{'yes' if ok else 'NO':>3}", flush=True)  # fmt: skip
+    return all_ok
+
+
 def camera_alignment(est: Camera, true: Camera):
     """Points (N, 3) of ``est``'s world into ``true``'s: the rotation about the vertical and the
     horizontal shift that put ``est``'s centre and viewing direction onto ``true``'s."""
@@ -530,6 +572,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="with --cut: no focal length given (the phone's default is assumed)",
     )
+    ap.add_argument(
+        "--level-cuts",
+        type=float,
+        nargs="+",
+        help="shares of the walker below the edge of a level phone (`evaluate_level_cuts`)",
+    )
     ap.add_argument("--model", action="store_true", help="print the walker model's constants")
     ap.add_argument("--only", type=int, nargs="*", help="case numbers to run")
     args = ap.parse_args(argv)
@@ -540,6 +588,9 @@ def main(argv: list[str] | None = None) -> int:
         ok = analyze_compare(
             args.trials, args.variants, args.seeds, args.height_error_cm, args.give_dist
         )
+        return 0 if ok else 1
+    if args.level_cuts:
+        ok = evaluate_level_cuts(args.level_cuts, args.seconds, args.fps, args.seeds)
         return 0 if ok else 1
     if args.cut:
         cut = CUT_CASES if not args.only else tuple(CUT_CASES[i] for i in args.only)

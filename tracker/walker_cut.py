@@ -11,13 +11,17 @@ the body model knows from the stated height. So:
 1. the lines from each head top down the body's axis (`walker_calibration.ends_along` on the
    frames cut by the bottom edge alone), averaged over a step, give pitch and roll
    (`vanishing_pose`) for the focal length given, or a typical phone's (`DEFAULT_HFOV_DEG`,
-   said in the result);
+   said in the result); with the knees or thighs at the edge rather than the feet
+   (`LEGS_SPREAD_MAX`) the pitch is read from lines that end between the legs there;
 2. for a grid of camera heights (each the height at which a person whose image is
    `SPAN_RATIOS` times the visible rows would put the head where it is seen), the `Tracker`
-   tracks the same few dozen frames, and the camera is where the fit's mean overlap stops
-   gaining as the person's image grows (`EDGE_DELTA`: a smaller model's feet end above the
-   bottom edge, a bigger one's surplus hides below it). A block bootstrap over the frames
-   gives its spread; a flat curve, or an edge at the grid's end, is refused.
+   tracks the same few dozen frames, the walker started under the head row (`track_cut`),
+   and the camera is where the fit's mean overlap stops gaining as the person's image grows
+   (`EDGE_DELTA`: a smaller model's feet end above the bottom edge, a bigger one's surplus
+   hides below it), no lower than where the fit stops crouching (`PELVIS_MIN`: with much of
+   the legs hidden a model crouched under a too-low camera fits as well). A block bootstrap
+   over the frames gives its spread; a flat curve, an edge at the grid's end, or more than
+   `MAX_CUT_SHARE` of the walker below the edge is refused.
 
 The height's sigma adds the pitch's (a degree of pitch moves the height the tracker settles at
 by the walker's distance times a degree: the head row fixes h - D tan(pitch)).
@@ -40,8 +44,11 @@ from numpy.typing import NDArray
 
 from gaitwatch.tracker import walker_calibration as wc
 from gaitwatch.tracker.camera import Camera
-from gaitwatch.tracker.config import TrackerConfig
-from gaitwatch.tracker.tracker import Tracker
+from gaitwatch.tracker.config import FrameEstimate, TrackerConfig
+from gaitwatch.tracker.floor_level import level_cameras
+from gaitwatch.tracker.hindsight import track_frames
+from gaitwatch.tracker.likelihood import mask_box
+from gaitwatch.tracker.pipeline import SequenceTracker
 
 Array = NDArray[np.float64]
 MaskSource = Callable[[], Iterable[NDArray[np.bool_] | None]]
@@ -52,14 +59,27 @@ MaskSource = Callable[[], Iterable[NDArray[np.bool_] | None]]
 DEFAULT_HFOV_DEG = 65.0
 ASSUMED_FOCAL_REL = 0.15
 #: The person's full image height over the silhouette's visible rows, for the camera heights
-#: tried: 0.85 (a shadow joins the feet to the edge) to 1.45 (the shins cut).
-SPAN_RATIOS = tuple(float(r) for r in np.round(np.arange(0.85, 1.451, 0.05), 3))
+#: tried: 0.85 (a shadow joins the feet to the edge) to 1.70 (the knees cut; a third of the
+#: walker below the edge at 1.5, `MAX_CUT_SHARE`). The grid stops at the first fit that lifts
+#: the sacrum (`PELVIS_MAX`), so a small cut tracks only the first heights.
+SPAN_RATIOS = tuple(float(r) for r in np.round(np.arange(0.85, 1.701, 0.05), 3))
 #: Frames the tracker fits at each height, taken at about `TRACK_FPS` from the walk's middle.
 TRACK_FRAMES = 30
 TRACK_FPS = 20.0
 #: The head top's lead over the body's axis, over the height: the trunk's walking lean
 #: (`walker_calibration.WALK_LEAN_RAD`) about the hips. Seen side-on it would read as a roll.
 LEAN_LEAD = wc.WALK_LEAN_RAD * (wc.HEAD_TOP_FRACTION - wc.HIP_FRACTION)
+#: A walk whose silhouettes meet the image's bottom with the knees or thighs rather than the
+#: feet: their median extent along the last row over the visible rows (`leg_spread`) under
+#: this (feet spread by a stride; thighs, which straddle the hips, by less). Its tilt is read
+#: from lines that meet the bottom halfway between the legs' outer edges there
+#: (`bottom_middles`): the head-centroid axis, extrapolated past a centroid near the head,
+#: leans outward with the column (round 7: -2.4..-3.9 degrees with 30-36 % cut, -0.4..+0.2
+#: so); with the feet there the middle leans by the stride (4:3 webcam, 8 % cut: -2.9
+#: degrees). Tuning: 0.26-0.28 with 23-30 % of the walker below the edge, 0.31-0.39 with
+#: 3-15 % (seeds 0-13 of `scripts/eval_walker_calibration.py`'s `CUT_CASES`, 4 and 5 of
+#: level cuts).
+LEGS_SPREAD_MAX = 0.29
 #: The camera height is where the fit stops gaining as the person's image grows: the first
 #: height within this of the smoothed mean overlap's best. Below it the model's feet end above
 #: the image's bottom, where the silhouette goes on (a sharp loss); above it a bigger model's
@@ -74,6 +94,14 @@ EDGE_DELTA = 0.005
 #: camera 1.30 m up on lift it to 0.549-0.586 H (toes pointed down below the edge, to reach
 #: the head), those below it at 0.513-0.530 H; their overlap is higher (0.81 against 0.79).
 PELVIS_MAX = 0.54
+#: A fit whose median sacrum is below this share of the stated height is crouched: with much
+#: of the legs below the edge, a camera too low is fitted as well by a model crouched to bring
+#: its head down to the ray (round 7: rendered 30-36 % cuts plateau 0.92-0.93 from 9-13 cm
+#: below the true height, sacrum 0.44-0.50 H there, 0.51-0.53 at the truth). The height is
+#: taken no lower than where the fit first stands upright; its spread among walkers (the
+#: legs' share of the height) is `UPRIGHT_MODEL_M` in the sigma.
+PELVIS_MIN = 0.51
+UPRIGHT_MODEL_M = 0.025
 #: The edge's own error, which no resampling of the frames shows (the part of the person
 #: below the edge is not seen): its tuning rms, in the height's sigma.
 EDGE_MODEL_M = 0.025
@@ -82,13 +110,18 @@ EDGE_MODEL_M = 0.025
 MIN_PROMINENCE = 0.01
 MAX_GRID_SIGMA_M = 0.10
 BOOTSTRAP = 200
-#: Said with every result: the cuts it was measured on. Rendered level cameras 1.2 m up (focal
-#: given) read +0.8..+3.5 cm with 5 % of the walker below the edge, -5..-7 cm with 15 %, -11 cm
-#: with 23 % and -18..-35 cm with 30-36 %, with sigmas of 3-7 cm (docs/tracker-decisions.md,
-#: walker calibration round 6); nothing in the silhouette tells the share cut.
+#: Refused: more than this share of the walker below the edge at the height found (the ratio
+#: of the person's image to the visible rows there). Rendered level cameras with 36 % cut read
+#: their tilt up to 3 degrees off and the height 8-9 cm low on held-out seeds (round 7).
+MAX_CUT_SHARE = 0.33
+#: Said with every result: the cuts it was measured on (docs/tracker-decisions.md, walker
+#: calibration round 7: rendered walks, focal given, held-out seeds): level phones 1.2 m up
+#: with 5-30 % of the walker below the edge -1.1..+2.2 cm; `CUT_CASES`' webcams near the walker
+#: and phones with 3-10 % -4.7..+3.5 cm, each within its sigma.
 CUT_CAVEAT = (
-    "rendered walks with a tenth or less of the walker below the image read within 3.4 cm; "
-    "a camera that cuts more of the walker reads low"
+    "rendered walks with up to 30 % of the walker below the image read within 2.2 cm seen "
+    "level from 1.9-3.1 m, within 4.7 cm from webcams 1.4 m away; "
+    f"more than {MAX_CUT_SHARE:.0%} cut is refused"
 )
 
 
@@ -110,6 +143,7 @@ class HeightCurve:
     bases: Array  # (T, 3) floor points under the sacrum at the grid height nearest ``best``
     pelvis: Array | None = None  # (G,) median sacrum height of the fit at each camera height
     used: int = 0  # the grid heights before the first whose fit lifts the sacrum (`PELVIS_MAX`)
+    crouched: bool = False  # the fit crouched where the overlap stops gaining (`PELVIS_MIN`)
 
 
 def _camera(f: float, c: Array, size: tuple[int, int], pitch: float, roll: float, h: float,
@@ -122,11 +156,33 @@ def _camera(f: float, c: Array, size: tuple[int, int], pitch: float, roll: float
                   -R @ np.array([0.0, 0.0, h]), "cam_1")  # fmt: skip
 
 
+def bottom_middles(ends: wc.Outlines, rows: int) -> Array:
+    """The column (N,) halfway between the silhouette's outermost points on the image's last
+    row, NaN where the silhouette does not reach it (the hulls are of pixel corners)."""
+    out = np.full(len(ends.hulls), np.nan)
+    for i, hull in enumerate(ends.hulls):
+        if hull[:, 1].max() >= rows - 1:
+            x = hull[hull[:, 1] >= hull[:, 1].max() - 1.0, 0]
+            out[i] = 0.5 * (x.min() + x.max())
+    return out
+
+
+def leg_spread(ends: wc.Outlines, rows: int) -> float:
+    """The median, over the silhouettes that reach the image's last row, of their extent along
+    it over their visible rows (inf: none reach it). Feet at the edge spread by a stride; the
+    knees or thighs there, which straddle the hips, by less."""
+    spread = [np.ptp(hull[hull[:, 1] >= hull[:, 1].max() - 1.0, 0]) / np.ptp(hull[:, 1])
+              for hull in ends.hulls if hull[:, 1].max() >= rows - 1]  # fmt: skip
+    return float(np.median(spread)) if spread else float("inf")
+
+
 def axis_lines(ends: wc.Outlines, f: float, c: Array, height_m: float, step: int,
-               R: Array | None = None) -> tuple[Array, Array]:  # fmt: skip
+               R: Array | None = None, rows: int | None = None) -> tuple[Array, Array]:  # fmt: skip
     """Head-top and axis-bottom points (N, 2): `ends_along` with the head read along ``R``'s
     verticals (when given) and the body's centres, the head moved back by the trunk's lean
-    (`LEAN_LEAD`, toward where the walker comes from), averaged over ``step`` frames."""
+    (`LEAN_LEAD`, toward where the walker comes from), averaged over ``step`` frames. Where a
+    silhouette reaches the last of the image's ``rows``, its axis meets that row halfway
+    between the legs' outer edges there (`bottom_middles`, `LEGS_SPREAD_MAX`)."""
     n = len(ends.hulls)
     up = np.tile([0.0, -1.0], (n, 1))
     vert = None
@@ -134,6 +190,11 @@ def axis_lines(ends: wc.Outlines, f: float, c: Array, height_m: float, step: int
         vert = wc.image_verticals(f, c, R, np.asarray(ends.heads))
     cents = wc.body_centres(ends, f, c, height_m)
     head, foot = wc.ends_along(ends, up, vertical=vert, centroids=cents)
+    if rows is not None:
+        # the thighs swing about the hips, so at the edge they straddle the body's axis; the
+        # head-centroid axis, extrapolated past a centroid nearer the head, leans outward
+        middle = bottom_middles(ends, rows)
+        foot[:, 0] = np.where(np.isfinite(middle), middle, foot[:, 0])
     labels = np.zeros(n, np.int64) if ends.walks is None else ends.walks
     for k in np.unique(labels):
         sel = labels == k
@@ -154,14 +215,42 @@ def fit_verticals(
     rng: np.random.Generator,
     focal_rel: float = 0.0,
     n_boot: int = BOOTSTRAP,
+    rows: int | None = None,
 ) -> tuple[float, float, Array, Array, dict[str, float]]:
     """Pitch, roll (radians), the lines' head and foot points, and the sigmas (degrees) of the
     pitch and roll: a block bootstrap over the frames, the focal length's spread
-    (``focal_rel``) and the lean's (`walker_calibration.MODEL_LEAN_RAD`)."""
-    head, foot = axis_lines(ends, f, c, height_m, step)
+    (``focal_rel``) and the lean's (`walker_calibration.MODEL_LEAN_RAD`). Given the image's
+    ``rows`` (the legs at its edge, `LEGS_SPREAD_MAX`), the pitch is read from lines that meet
+    the bottom edge between the legs (`axis_lines`), the roll still from the head-centroid
+    axis: at the edge the trailing shin or thigh leans the legs' middle along the walk (round
+    7: roll -3.0 degrees with 30 % cut, -0.9 on the axis)."""
+    pitch, roll, head, foot, sigma = _verticals(ends, f, c, height_m, step, rng, focal_rel,
+                                                n_boot)  # fmt: skip
+    if rows is None:
+        return pitch, roll, head, foot, sigma
+    pitch, _, head, foot, tilted = _verticals(ends, f, c, height_m, step, rng, focal_rel,
+                                              n_boot, rows)  # fmt: skip
+    for key in ("pitch_deg", "pitch_model_deg"):
+        sigma[key] = tilted[key]
+    return pitch, roll, head, foot, sigma
+
+
+def _verticals(
+    ends: wc.Outlines,
+    f: float,
+    c: Array,
+    height_m: float,
+    step: int,
+    rng: np.random.Generator,
+    focal_rel: float,
+    n_boot: int,
+    rows: int | None = None,
+) -> tuple[float, float, Array, Array, dict[str, float]]:
+    """`fit_verticals` with one rule for the lines' bottom: ``rows`` as `axis_lines` takes it."""
+    head, foot = axis_lines(ends, f, c, height_m, step, rows=rows)
     pitch, roll = wc.vanishing_pose(wc.vertical_vanishing_point(head, foot), c, f)
     for _ in range(wc.VERTICAL_PASSES):
-        head, foot = axis_lines(ends, f, c, height_m, step, wc.rotation(pitch, roll))
+        head, foot = axis_lines(ends, f, c, height_m, step, wc.rotation(pitch, roll), rows)
         pitch, roll = wc.vanishing_pose(wc.vertical_vanishing_point(head, foot), c, f)
     N = len(head)
     block = max(3, N // 8, step)
@@ -231,6 +320,59 @@ def _edge(h: Array, y: Array) -> tuple[float, int, int]:
     return float(h[j - 1] + np.clip(t, 0.0, 1.0) * (h[j] - h[j - 1])), k, j
 
 
+def head_row_origin(camera: Camera, mask: NDArray[np.bool_], height_m: float) -> Array | None:
+    """The floor point (2,) under a walker of ``height_m`` whose head top is seen on ``mask``'s
+    top row (at the top rows' mean column), for a silhouette cut by the image's bottom edge;
+    None for one that is not, or a head row that looks at or below the head's height."""
+    box = mask_box(mask)
+    if box is None or box[3] < camera.size[1] - 1:
+        return None
+    band = mask[box[1] : box[1] + max(1, round(wc.HEAD_BAND * (box[3] - box[1] + 1)))]
+    u = float(np.nonzero(band)[1].mean())
+    o, d = camera.pixel_ray(np.array([[u, box[1] - 0.5]]))
+    d = d[0]
+    rise = wc.HEAD_TOP_FRACTION * height_m - float(o[2])
+    if abs(d[2]) < 1e-9 or rise / d[2] <= 0.0:
+        return None
+    return np.asarray(o[:2] + rise / d[2] * d[:2], np.float64)
+
+
+class HeadRowStart(SequenceTracker):
+    """A lone camera's tracker that starts a walker cut by the image's bottom edge under the
+    head row (`head_row_origin`) for the camera it is given: the product's start, the floor
+    point under the silhouette's lowest row, is the edge's, too far by what the edge hides."""
+
+    def _start_origin(
+        self, masks: list[NDArray[np.bool_]], origin: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        start = head_row_origin(self.cameras[0], masks[0], self.model.height_m)
+        return super()._start_origin(masks, origin) if start is None else start
+
+
+def track_cut(frames: Sequence[NDArray[np.bool_]], camera: Camera, height_m: float,
+              config: TrackerConfig) -> list[FrameEstimate | None]:  # fmt: skip
+    """The `Tracker`'s passes over ``frames`` seen by ``camera`` alone (seed 0), a walker cut
+    by the bottom edge started where the head row puts them (`HeadRowStart`)."""
+    cameras = level_cameras([camera], ([m] for m in frames), height_m, config).cameras
+    tracker = HeadRowStart(cameras, height_m, config, np.random.default_rng(0))
+    return list(track_frames(tracker, ([m] for m in frames)))
+
+
+def _upright(h: Array, y: Array, pelvis: Array, floor: float) -> tuple[float, int, int]:
+    """`_edge`, moved up the grid to where the fit's median sacrum (``pelvis``) first reaches
+    ``floor`` (interpolated), when the fit is crouched there; the index past it is the edge's
+    for the end-of-grid test (past the grid: ``len(h)``)."""
+    best, k, j = _edge(h, y)
+    up = np.flatnonzero(pelvis[j:] >= floor)
+    if up.size == 0:
+        return float(h[-1]), k, len(h)
+    q = j + int(up[0])
+    if q == j:
+        return best, k, j
+    t = (floor - pelvis[q - 1]) / max(pelvis[q] - pelvis[q - 1], 1e-12)
+    return max(best, float(h[q - 1] + np.clip(t, 0.0, 1.0) * (h[q] - h[q - 1]))), k, q
+
+
 def fit_height(
     frames: Sequence[NDArray[np.bool_]],
     heights: Array,
@@ -246,31 +388,38 @@ def fit_height(
     config: TrackerConfig,
     rng: np.random.Generator,
 ) -> HeightCurve:
-    """The `Tracker`'s mean overlap over ``frames`` for each camera height, and its best."""
+    """The `Tracker`'s mean overlap over ``frames`` for each camera height (the walker started
+    under the head row, `track_cut`), and its best: where the overlap stops gaining, no lower
+    than where the fit stops crouching (`PELVIS_MIN`)."""
     rows, bases = [], []
     for h in heights:
         cam = _camera(f, c, size, pitch, roll, float(h), dist)
-        res = Tracker(config).track(lambda: iter([[m] for m in frames]), [cam], height_m, fps,
-                                    seed=0)  # fmt: skip
-        rows.append([np.nan if e is None else e.overlap for e in res.estimates])
+        estimates = track_cut(frames, cam, height_m, config)
+        rows.append([np.nan if e is None else e.overlap for e in estimates])
         bases.append([np.full(3, np.nan) if e is None else e.points["sacrum"]
-                      for e in res.estimates])  # fmt: skip
+                      for e in estimates])  # fmt: skip
+        # a fit whose sacrum rides above a walker's is a model standing on its toes below the
+        # edge to reach the head: not a camera a walker explains; the grid stops at the first
+        z = np.array([b[2] for b in bases[-1]], np.float64)
+        if np.any(np.isfinite(z)) and np.nanmedian(z) > PELVIS_MAX * height_m:
+            break
     fits = np.array(rows, np.float64)
     ok = np.all(np.isfinite(fits), axis=0)
     fits = fits[:, ok]
     if fits.shape[1] < 5:
         return HeightCurve(heights, fits, float("nan"), float("inf"), float("nan"), 0.0,
                            np.empty((0, 3)))  # fmt: skip
-    pelvis = np.nanmedian(np.array([[b[2] for b in row] for row in bases], float)[:, ok], axis=1)
-    # a fit whose sacrum rides above a walker's is a model standing on its toes below the edge
-    # to reach the head: not a camera a walker explains; the grid stops at the first one
+    Z = np.array([[b[2] for b in row] for row in bases], float)[:, ok]
+    pelvis = np.full(len(heights), np.nan)
+    pelvis[: len(Z)] = np.median(Z, axis=1)
     lifted = np.flatnonzero(pelvis > PELVIS_MAX * height_m)
     used = int(lifted[0]) if lifted.size else len(heights)
     if used < 3:
         return HeightCurve(heights, fits, float("nan"), float("inf"), float("nan"), 0.0,
                            np.empty((0, 3)), pelvis, used)  # fmt: skip
     mean = fits[:used].mean(axis=1)
-    best, k, j = _edge(heights[:used], mean)
+    floor_p = PELVIS_MIN * height_m
+    best, k, j = _upright(heights[:used], mean, pelvis[:used], floor_p)
     last = used - 1
     # cut short by a lifted fit, the curve may end at its edge; else an edge in the last two
     # heights may go on rising past the grid
@@ -286,7 +435,8 @@ def fit_height(
     for _ in range(BOOTSTRAP):
         starts = rng.integers(0, max(1, T - block + 1), size=int(np.ceil(T / block)))
         idx = np.concatenate([np.arange(s, s + block) for s in starts])[:T]
-        hb, _, jb = _edge(heights[:used], fits[:used, idx].mean(axis=1))
+        hb, _, jb = _upright(heights[:used], fits[:used, idx].mean(axis=1),
+                             np.median(Z[:used, idx], axis=1), floor_p)  # fmt: skip
         edges += int(jb == 0 or jb > end)
         draws.append(hb)
     # one resample in twenty with its edge at the grid's end: the edge is not found
@@ -298,7 +448,8 @@ def fit_height(
     axis = wc.rotation(pitch, roll)[2]
     depth = float(np.nanmedian((B - np.array([0.0, 0.0, heights[near]])) @ axis))
     B[:, 2] = 0.0
-    return HeightCurve(heights, fits, best, sigma, depth, prominence, B, pelvis, used)
+    crouched = best > _edge(heights[:used], mean)[0] + 1e-9
+    return HeightCurve(heights, fits, best, sigma, depth, prominence, B, pelvis, used, crouched)
 
 
 def calibrate_cut_walker(
@@ -365,7 +516,10 @@ def calibrate_cut_walker(
         )
     step = wc.step_frames(ends, across)
     focal_rel = ASSUMED_FOCAL_REL if given is None else 0.0
-    pitch, roll, head, foot, sig = fit_verticals(ends, f, c, height_m, step, rng, focal_rel)
+    # the knees or thighs at the edge rather than the feet: the rules of `LEGS_SPREAD_MAX`
+    legs = leg_spread(ends, h) < LEGS_SPREAD_MAX
+    pitch, roll, head, foot, sig = fit_verticals(ends, f, c, height_m, step, rng, focal_rel,
+                                                  rows=h if legs else None)  # fmt: skip
     R = wc.rotation(pitch, roll)
     heights, depths = candidate_heights(head, foot, f, c, R, height_m, ratios)
     every = max(1, round(fps / TRACK_FPS))
@@ -408,17 +562,28 @@ def calibrate_cut_walker(
             "the camera so the feet are in view, or give --calib"
         )
     cam_h = curve.best
+    order = np.argsort(heights)
+    ratio = float(np.interp(cam_h, heights[order], np.asarray(ratios, float)[order]))
+    if 1.0 - 1.0 / ratio > MAX_CUT_SHARE:
+        return refuse(
+            f"the feet are cut by the bottom of the image on {ends.cut_bottom} of {ends.seen} "
+            f"frames, and at the height the body model finds ({cam_h:.2f} m) "
+            f"{1.0 - 1.0 / ratio:.0%} of the walker is below the edge (more than "
+            f"{MAX_CUT_SHARE:.0%} cannot be calibrated within 3 cm): move the camera back or "
+            "aim it lower so more of the legs is in view, or give --calib"
+        )
     shares = (
         curve.sigma,  # the frames' scatter
         curve.depth * np.radians(sig["pitch_deg"]),  # the head row fixes h - D tan(pitch)
         cam_h * height_sigma_m / height_m,  # the stated height
         EDGE_MODEL_M,  # what lies below the edge
+        UPRIGHT_MODEL_M if curve.crouched else 0.0,  # the walker's legs against the model's
     )
     sigma_h = float(np.sqrt(np.sum(np.square(shares))))
     # what another walk of the same camera and person would not average away: the pitch's
-    # model share (focal length, lean), the stated height, the edge
+    # model share (focal length, lean), the stated height, the edge, the legs against the model
     shared_h = float(np.sqrt(np.sum(np.square(
-        (curve.depth * np.radians(sig["pitch_model_deg"]), shares[2], shares[3])))))  # fmt: skip
+        (curve.depth * np.radians(sig["pitch_model_deg"]), *shares[2:])))))  # fmt: skip
     cam, angle = wc._floor_frame(f, c, R, cam_h, curve.bases, (w, h), dvec, name, table)
     tilt, rolld = wc.pose_angles(cam)
     if source == "assumed":
@@ -427,12 +592,18 @@ def calibrate_cut_walker(
     else:
         lens = f"focal {f:.0f} px given"
     mean = curve.overlaps[: curve.used].mean(axis=1)
+    said = ""
+    if legs:
+        said = "; the legs, not the feet, at the edge: the tilt read between them"
+    if curve.crouched:
+        said += "; the height where the fit stops crouching"
     detail = (
         f"the feet cut by the image's bottom on {ends.cut_bottom} of {ends.seen} frames: tilt "
         f"and roll from {n} head-axis lines, {lens}; the height from the body model, whose fit "
         f"over {curve.overlaps.shape[1]} frames stops gaining at {cam_h:.2f} m (mean overlap "
         f"{mean.max():.3f} at best; {mean[0]:.3f} / {mean[-1]:.3f} at {heights[0]:.2f} / "
-        f"{heights[curve.used - 1]:.2f} m{lifted}), the walker {curve.depth:.1f} m away "
+        f"{heights[curve.used - 1]:.2f} m{lifted}{said}), the walker "
+        f"{curve.depth:.1f} m away, {max(0.0, 1.0 - 1.0 / ratio):.0%} of them below the edge "
         f"({CUT_CAVEAT})"
     )
     return wc.WalkerCalibration(
