@@ -429,7 +429,7 @@ def main(argv: list[str] | None = None) -> int:
             if trial == "normative" and variant != "plain":
                 continue
             for setup in args.setups:
-                if "distance_m" in VARIANTS[variant] and setup != "side":
+                if {"distance_m", "feet_cut"} & VARIANTS[variant].keys() and setup != "side":
                     continue
                 for seed in args.seeds:
                     row = evaluate(
