@@ -49,7 +49,7 @@ from gaitwatch.synth.scene import BodyShape, render_scene
 from gaitwatch.synth.scene_setups import look_at, stoop, walkway_walk
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.silhouette import SilhouetteExtractor, estimate_background
-from gaitwatch.tracker.walker_calibration import calibrate_walker, pose_angles
+from gaitwatch.tracker.walker_calibration import WalkerCalibration, calibrate_walker, pose_angles
 
 
 @dataclass(frozen=True)
@@ -411,15 +411,10 @@ def evaluate_cut(cases: tuple[CutCase, ...], seconds: float, fps: float, seeds: 
                 print(head + f"refused: {res.refusal}", flush=True)
                 all_ok = False
                 continue
-            tilt, roll = pose_angles(cam)
-            eh = 100 * (res.height_m - cam.center[2])
-            et, er = res.pitch_deg - tilt, res.roll_deg - roll
-            ok = abs(eh) <= 3 and abs(et) <= 1 and abs(er) <= 1
+            ok, errors = cut_errors(res, cam)
             all_ok &= ok
-            print(head + f"{eh:+8.1f} {et:+8.2f} {er:+8.2f} | {100 * res.sigma['height_m']:7.1f} "
-                  f"{res.sigma['pitch_deg']:7.2f} {res.sigma['roll_deg']:7.2f} "
-                  f"{'cut' if whole.feet_cut else 'whole':>5} {'yes' if ok else 'NO':>3} "
-                  f"({time.time() - t0:.0f} s)", flush=True)  # fmt: skip
+            print(head + errors + f"{'cut' if whole.feet_cut else 'whole':>5} "
+                  f"{'yes' if ok else 'NO':>3} ({time.time() - t0:.0f} s)", flush=True)  # fmt: skip
     return all_ok
 
 
@@ -452,15 +447,21 @@ def evaluate_level_cuts(shares: list[float], seconds: float, fps: float,
                 print(head + f"refused: {res.refusal}", flush=True)
                 all_ok &= share > 0.33  # refusing more than a third is what it should do
                 continue
-            tilt, roll = pose_angles(cam)
-            eh = 100 * (res.height_m - cam.center[2])
-            et, er = res.pitch_deg - tilt, res.roll_deg - roll
-            ok = abs(eh) <= 3 and abs(et) <= 1 and abs(er) <= 1
+            ok, errors = cut_errors(res, cam)
             all_ok &= ok
-            print(head + f"{eh:+8.1f} {et:+8.2f} {er:+8.2f} | {100 * res.sigma['height_m']:7.1f} "
-                  f"{res.sigma['pitch_deg']:7.2f} {res.sigma['roll_deg']:7.2f} "
-                  f"{'yes' if ok else 'NO':>3}", flush=True)  # fmt: skip
+            print(head + errors + f"{'yes' if ok else 'NO':>3}", flush=True)
     return all_ok
+
+
+def cut_errors(res: WalkerCalibration, cam: Camera) -> tuple[bool, str]:
+    """Whether a feet-cut walk's calibration meets the targets (height 3 cm, tilt and roll 1
+    degree) against the true ``cam``, and its errors and sigmas as a table row's columns."""
+    tilt, roll = pose_angles(cam)
+    eh = 100 * (res.height_m - cam.center[2])
+    et, er = res.pitch_deg - tilt, res.roll_deg - roll
+    ok = abs(eh) <= 3 and abs(et) <= 1 and abs(er) <= 1
+    return ok, (f"{eh:+8.1f} {et:+8.2f} {er:+8.2f} | {100 * res.sigma['height_m']:7.1f} "
+                f"{res.sigma['pitch_deg']:7.2f} {res.sigma['roll_deg']:7.2f} ")  # fmt: skip
 
 
 def camera_alignment(est: Camera, true: Camera):
