@@ -187,8 +187,16 @@ def find_runs(indices: Sequence[int], max_gap: int, min_length: int) -> list[tup
 class Tracker:
     """IPF tracking of one person through an episode, with every stage and pass that ships."""
 
-    def __init__(self, config: TrackerConfig | None = None) -> None:
+    def __init__(
+        self,
+        config: TrackerConfig | None = None,
+        *,
+        sequence: type[SequenceTracker] = SequenceTracker,
+    ) -> None:
+        # ``sequence``: the frame-by-frame tracker the passes drive; the walker calibration
+        # gives one that starts a feet-cut walker under the head row (`walker_cut.HeadRowStart`)
         self.config = config or TrackerConfig()
+        self.sequence = sequence
 
     def track(
         self,
@@ -210,7 +218,7 @@ class Tracker:
             cameras, _counted(frames(), "levelling", progress, seconds), height_m, config
         )
         seconds["floor_level"] = time.perf_counter() - t0 - seconds["frames.levelling"]
-        tracker = SequenceTracker(
+        tracker = self.sequence(
             levelling.cameras,
             height_m,
             config,

@@ -45,10 +45,9 @@ from numpy.typing import NDArray
 from gaitwatch.tracker import walker_calibration as wc
 from gaitwatch.tracker.camera import Camera
 from gaitwatch.tracker.config import FrameEstimate, TrackerConfig
-from gaitwatch.tracker.floor_level import level_cameras
-from gaitwatch.tracker.hindsight import track_frames
 from gaitwatch.tracker.likelihood import mask_box
 from gaitwatch.tracker.pipeline import SequenceTracker
+from gaitwatch.tracker.tracker import Tracker
 
 Array = NDArray[np.float64]
 MaskSource = Callable[[], Iterable[NDArray[np.bool_] | None]]
@@ -350,12 +349,12 @@ class HeadRowStart(SequenceTracker):
 
 
 def track_cut(frames: Sequence[NDArray[np.bool_]], camera: Camera, height_m: float,
-              config: TrackerConfig) -> list[FrameEstimate | None]:  # fmt: skip
+              fps: float, config: TrackerConfig) -> list[FrameEstimate | None]:  # fmt: skip
     """The `Tracker`'s passes over ``frames`` seen by ``camera`` alone (seed 0), a walker cut
     by the bottom edge started where the head row puts them (`HeadRowStart`)."""
-    cameras = level_cameras([camera], ([m] for m in frames), height_m, config).cameras
-    tracker = HeadRowStart(cameras, height_m, config, np.random.default_rng(0))
-    return list(track_frames(tracker, ([m] for m in frames)))
+    tracker = Tracker(config, sequence=HeadRowStart)
+    res = tracker.track(lambda: ([m] for m in frames), [camera], height_m, fps, seed=0)
+    return res.estimates
 
 
 def _upright(h: Array, y: Array, pelvis: Array, floor: float) -> tuple[float, int, int]:
@@ -394,7 +393,7 @@ def fit_height(
     rows, bases = [], []
     for h in heights:
         cam = _camera(f, c, size, pitch, roll, float(h), dist)
-        estimates = track_cut(frames, cam, height_m, config)
+        estimates = track_cut(frames, cam, height_m, fps, config)
         rows.append([np.nan if e is None else e.overlap for e in estimates])
         bases.append([np.full(3, np.nan) if e is None else e.points["sacrum"]
                       for e in estimates])  # fmt: skip
