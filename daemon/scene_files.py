@@ -27,6 +27,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
 
 from gaitwatch.synth.scene import Scene
 from gaitwatch.tracker.camera import Camera, format_calibration
@@ -222,6 +223,15 @@ SETUPS = ("side", "two")
 STANDING_PERCENTILE = 98.0
 
 
+def figure_tops(points: Mapping[str, NDArray[np.floating]], shape: Any) -> NDArray[np.float64]:
+    """The drawn figure's top per frame: the head point plus the hair the renderer draws (1.1
+    of ``shape``'s head radii above it) over the lowest foot point, where the shoe's sole is
+    drawn (heel or toe marker, whichever is lower: a heel marker sits centimetres up the
+    shoe)."""
+    feet = np.fmin.reduce([points[f"{s}_{p}"][:, 2] for s in "lr" for p in ("heel", "toe")])
+    return np.asarray(points["head"][:, 2] - feet + 1.1 * shape.head[2], np.float64)
+
+
 def mocap_scene_files(
     trial_path: str | Path,
     out_dir: str | Path,
@@ -321,9 +331,8 @@ def mocap_scene_files(
         cams = two_views(size, person_height_m=height)
     shapes = {"heavy": BodyShape.heavy, "thin": BodyShape.thin}
     shape = shapes[body](height) if body in shapes else BodyShape().scaled(height)
-    # The height a person would state is their standing height: the top of
-    # the head and hair over the floor (the renderer puts the hair's top 1.1
-    # head radii above the head point) where the walk stands tallest, at
+    # The height a person would state is their standing height: the drawn
+    # figure's top (`figure_tops`) where the walk stands tallest, at
     # mid-stance with the legs nearly straight: its 98th percentile over the
     # walk. The walk's median sits 1-2.5 % lower (the head dips in double
     # support), a person shorter than they say; subject01's walk reads 1.782 m
@@ -332,12 +341,7 @@ def mocap_scene_files(
     # built above their shoulder markers, which can stand well above the
     # leg-length estimate; telling the tracker that estimate would be telling
     # it a wrong height.
-    # The floor under the figure is its lowest foot point (heel or toe marker,
-    # whichever is lower: a heel marker sits centimetres up the shoe), where
-    # the shoe's sole is drawn.
-    feet = np.fmin.reduce([upright[f"{s}_{p}"][:, 2] for s in "lr" for p in ("heel", "toe")])
-    stated = float(np.nanpercentile(upright["head"][:, 2] - feet, STANDING_PERCENTILE))
-    stated += 1.1 * shape.head[2]
+    stated = float(np.nanpercentile(figure_tops(upright, shape), STANDING_PERCENTILE))
     # a far camera needs a room that reaches back to it
     room = Room(y=(min(-5.0, -(distance_m or 0.0) - 0.5), 2.4))
     scene = render_scene(

@@ -20,7 +20,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from gaitwatch.daemon.scene_files import STANDING_PERCENTILE  # noqa: E402
+from gaitwatch.daemon.scene_files import STANDING_PERCENTILE, figure_tops  # noqa: E402
 from gaitwatch.synth.mocap import load_trial  # noqa: E402
 from gaitwatch.synth.scene import BodyShape  # noqa: E402
 from gaitwatch.synth.scene_setups import (  # noqa: E402
@@ -39,12 +39,6 @@ TRIALS = (
 )
 
 
-def head_tops(points: dict[str, np.ndarray], hair_m: float) -> np.ndarray:
-    """The drawn figure's top (head and hair) over its lowest foot point, per frame."""
-    feet = np.fmin.reduce([points[f"{s}_{p}"][:, 2] for s in "lr" for p in ("heel", "toe")])
-    return np.asarray(points["head"][:, 2] - feet + hair_m)
-
-
 def main() -> int:
     if not MOCAP.is_dir():
         raise SystemExit(f"needs {MOCAP} beside the repository")
@@ -54,13 +48,12 @@ def main() -> int:
         height = estimate_height(trial.points)
         walk = walkway_walk(trial.points, trial.fps, treadmill=trial.treadmill, fps_out=20.0,
                             height_m=height)  # fmt: skip
-        tops = head_tops(walk, 1.1 * BodyShape().scaled(height).head[2])
+        tops = figure_tops(walk, BodyShape().scaled(height))
         median, standing = np.nanmedian(tops), np.nanpercentile(tops, STANDING_PERCENTILE)
         print(f"{name:32s} {median:7.3f} {standing:7.3f}")
     static = load_trial(MOCAP / "subject01_static.trc")
     height = estimate_height(static.points)
-    tops = head_tops(complete_points(static.points, height),
-                     1.1 * BodyShape().scaled(height).head[2])  # fmt: skip
+    tops = figure_tops(complete_points(static.points, height), BodyShape().scaled(height))
     print(f"{'subject01_static.trc (standing)':32s} {np.nanmedian(tops):7.3f}")
     return 0
 
