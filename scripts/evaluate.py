@@ -108,6 +108,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "cut": {"calibration_error": True, "feet_cut": 0.1},
     "cut-exact": {"feet_cut": 0.1},
 }
+#: Scene options only a side view has (a variant with one is skipped for other set-ups).
+SIDE_ONLY = {"distance_m", "feet_cut"}
 GAIT_KEYS = ("cadence_spm", "speed_mps", "step_length_m", "stride_length_m", "double_support_pct")
 
 
@@ -131,7 +133,7 @@ def scene(run: Run) -> tuple[Any, dict[str, Any]]:
             raise SystemExit("the built-in walk has only the 'plain' variant")
         return normative_scene(run.setup, seed=run.seed)
     opts = dict(VARIANTS[run.variant])
-    if ("distance_m" in opts or "feet_cut" in opts) and run.setup != "side":
+    if SIDE_ONLY & opts.keys() and run.setup != "side":
         raise SystemExit(f"variant {run.variant!r} is a side view only")
     path = MOCAP_DIR / run.trial
     if not path.is_file():
@@ -429,7 +431,7 @@ def main(argv: list[str] | None = None) -> int:
             if trial == "normative" and variant != "plain":
                 continue
             for setup in args.setups:
-                if {"distance_m", "feet_cut"} & VARIANTS[variant].keys() and setup != "side":
+                if SIDE_ONLY & VARIANTS[variant].keys() and setup != "side":
                     continue
                 for seed in args.seeds:
                     row = evaluate(
